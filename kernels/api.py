@@ -1,0 +1,60 @@
+"""Front door: square_kernel / disc_kernel pick a generator by kind, then order the set."""
+
+from collections.abc import Callable
+from typing import Literal, get_args
+
+import numpy as np
+
+from .concentric import concentric_disc
+from .golden import r2_square, vogel_disc
+from .grid import regular_grid
+from .halton import halton
+from .ordering import KernelOrder, order_points
+from .poisson import poisson_disc, poisson_square
+from .uniform import uniform_disc, uniform_square
+from .validation import check_count, check_seed
+
+KernelType = Literal["poisson", "halton", "golden_angle", "grid", "uniform"]
+KINDS: tuple[str, ...] = get_args(KernelType)
+
+Generator = Callable[[int, int], np.ndarray]
+
+_SQUARE: dict[str, Generator] = {
+    "poisson": lambda n, seed: poisson_square(n, seed)[0],
+    "halton": halton,
+    "golden_angle": r2_square,
+    "grid": lambda n, seed: regular_grid(n),
+    "uniform": uniform_square,
+}
+
+_DISC: dict[str, Generator] = {
+    "poisson": lambda n, seed: poisson_disc(n, seed)[0],
+    "halton": lambda n, seed: concentric_disc(halton(n, seed)),
+    "golden_angle": vogel_disc,
+    "grid": lambda n, seed: concentric_disc(regular_grid(n)),
+    "uniform": uniform_disc,
+}
+
+
+def square_kernel(
+    kind: KernelType, n: int, seed: int = 0, order: KernelOrder = "shuffled"
+) -> np.ndarray:
+    """(n, 2) points in [-0.5, 0.5]^2 (sub-pixel offsets for anti-aliasing)."""
+    return _build(_SQUARE, kind, n, seed, order)
+
+
+def disc_kernel(
+    kind: KernelType, n: int, seed: int = 0, order: KernelOrder = "shuffled"
+) -> np.ndarray:
+    """(n, 2) points in the closed unit disc (lens / light-cone offsets)."""
+    return _build(_DISC, kind, n, seed, order)
+
+
+def _build(table: dict[str, Generator], kind: str, n: int, seed: int, order: str) -> np.ndarray:
+    """Validate, generate (n=1 is the unjittered origin) and order one kernel."""
+    n = check_count(n)
+    seed = check_seed(seed)
+    if kind not in table:
+        raise ValueError(f"kind must be one of {KINDS}, got {kind!r}")
+    points = np.zeros((1, 2)) if n == 1 else table[kind](n, seed)
+    return order_points(points, order, seed)

@@ -1,0 +1,183 @@
+"""The output contract both backends honour: matrices, viewport, depth, shading, SSAO, rounding.
+
+Everything here is computed on the CPU in float64 and handed to backends as float32. Each backend
+implements the per-pixel formulas below in its own language (GLSL, warp); this module is the one
+place they are written down, with numpy reference versions used by the tests.
+
+World and view
+    Right-handed, z up. View space looks down -z (OpenGL). ``clip = P @ V @ [p, 1]``.
+Vertex stage (per intermediate frame i)
+    ``v = V @ p``; depth of field: ``v.xy += coc_i * (v.z + focal_distance)``;
+    ``c = P @ v``; anti-aliasing: ``c.xy += ndc_offset_i * c.w``.
+Viewport
+    ``x_w = (x_ndc + 1) / 2 * W``, ``y_w = (y_ndc + 1) / 2 * H``, ``z_w = (z_ndc + 1) / 2``; pixel
+    (x, y) is sampled at (x + 0.5, y + 0.5); window row 0 is the bottom row, images are returned
+    top row first. Depth test LESS, clear 1.0; counter-clockwise triangles are front faces and
+    back faces are culled; triangles are clipped against the near and far planes.
+G-buffer (per pixel, from the nearest front face)
+    albedo (linear RGB), face normal n (world, unit), world position P, window depth z_w.
+Shading (``shade``)
+    ``rgb = albedo * (ambient * ao + intensity * max(dot(n, l_i), 0) * s)``, alpha 1;
+    ``l_i`` the unit light direction of frame i, ``s`` in {0, 1} the shadow test, ``ao`` in [0, 1].
+    Background pixels get the background colour, alpha 1.
+Shadow test
+    ``q = L_i @ [P, 1]`` (orthographic, so q.w = 1), texel ``t = floor((q.xy + 1) / 2 * S)``;
+    ``s = 1`` if t is outside the map or ``(q.z + 1) / 2 - bias <= map[t]``, else 0.
+SSAO (``ssao``), see :func:`ssao_reference`
+    Alchemy ambient obscurance with the frame's m spiral samples (angle_j, alpha_j).
+Accumulation
+    ``acc_i = acc_{i-1} + (IF_i - acc_{i-1}) * w_i`` with ``w_i = 1 / (i + 1)``, in float32, then
+    stored: rgba32f as is; rgba16f rounded to nearest even half; rgba8 as
+    ``floor(v * 255 + 0.5) / 255`` (nearest) or ``floor(v * 255 + u) / 255`` with ``u = noise(x, y, i, seed)`` (stochastic),
+    clamped to [0, 1].
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+SSAO_EPSILON = 1e-4
+"""Regulariser of the SSAO distance term, as a share of radius^2 (keeps v.v + eps > 0)."""
+
+
+def normalize(v: np.ndarray) -> np.ndarray:
+    """Unit vector of v (float64)."""
+    v = np.asarray(v, dtype=np.float64)
+    return v / np.linalg.norm(v)
+
+
+def look_at(eye: np.ndarray, target: np.ndarray, up: np.ndarray) -> np.ndarray:
+    """World-to-view matrix (4x4, float64) of a camera at eye looking at target."""
+    eye, target = np.asarray(eye, np.float64), np.asarray(target, np.float64)
+    forward = normalize(target - eye)
+    side = np.cross(forward, up)
+    if np.linalg.norm(side) < 1e-12:  # looking along up: pick any perpendicular
+        side = np.cross(forward, [1.0, 0.0, 0.0] if abs(forward[0]) < 0.9 else [0.0, 1.0, 0.0])
+    side = normalize(side)
+    true_up = np.cross(side, forward)
+    m = np.eye(4)
+    m[0, :3], m[1, :3], m[2, :3] = side, true_up, -forward
+    m[:3, 3] = -m[:3, :3] @ eye
+    return m
+
+
+def perspective(fov_deg: float, aspect: float, near: float, far: float) -> np.ndarray:
+    """OpenGL perspective projection (z_ndc in [-1, 1]), float64."""
+    f = 1.0 / np.tan(np.radians(fov_deg) / 2.0)
+    m = np.zeros((4, 4))
+    m[0, 0] = f / aspect
+    m[1, 1] = f
+    m[2, 2] = (far + near) / (near - far)
+    m[2, 3] = 2.0 * far * near / (near - far)
+    m[3, 2] = -1.0
+    return m
+
+
+def orthographic(half_width: float, half_height: float, near: float, far: float) -> np.ndarray:
+    """OpenGL orthographic projection of a view-space box, float64."""
+    m = np.eye(4)
+    m[0, 0] = 1.0 / half_width
+    m[1, 1] = 1.0 / half_height
+    m[2, 2] = -2.0 / (far - near)
+    m[2, 3] = -(far + near) / (far - near)
+    return m
+
+
+def orthonormal_basis(axis: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Two unit vectors perpendicular to axis and to each other (deterministic)."""
+    axis = normalize(axis)
+    helper = np.array([0.0, 0.0, 1.0]) if abs(axis[2]) < 0.9 else np.array([1.0, 0.0, 0.0])
+    t1 = normalize(np.cross(helper, axis))
+    return t1, np.cross(axis, t1)
+
+
+def noise_u32(x: np.ndarray, y: np.ndarray, frame: int, seed: int) -> np.ndarray:
+    """Integer hash of (pixel, frame, seed) shared by both backends (uint32 wrap-around).
+
+    ``h = x * 1973 + y * 9277 + frame * 26699 + seed * 104729``, then Wang's hash:
+    ``h = (h ^ 61) ^ (h >> 16); h *= 9; h ^= h >> 4; h *= 0x27d4eb2d; h ^= h >> 15``.
+    """
+    with np.errstate(over="ignore"):
+        h = (
+            np.asarray(x, np.uint32) * np.uint32(1973)
+            + np.asarray(y, np.uint32) * np.uint32(9277)
+            + np.uint32(frame * 26699 % (1 << 32))
+            + np.uint32(seed * 104729 % (1 << 32))
+        )
+        h = (h ^ np.uint32(61)) ^ (h >> np.uint32(16))
+        h = h * np.uint32(9)
+        h = h ^ (h >> np.uint32(4))
+        h = h * np.uint32(0x27D4EB2D)
+        h = h ^ (h >> np.uint32(15))
+    return h
+
+
+def noise_unit(x: np.ndarray, y: np.ndarray, frame: int, seed: int) -> np.ndarray:
+    """The hash as a float32 in [0, 1): ``(h >> 8) / 2^24`` (exact in float32)."""
+    return (noise_u32(x, y, frame, seed) >> np.uint32(8)).astype(np.float32) / np.float32(1 << 24)
+
+
+def ssao_rotation(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """Per-pixel spiral rotation (radians) of Alchemy AO: ``((3x ^ (y + x*y)) * 10) mod 360``°."""
+    with np.errstate(over="ignore"):
+        xu, yu = np.asarray(x, np.uint32), np.asarray(y, np.uint32)
+        h = ((np.uint32(3) * xu) ^ (yu + xu * yu)) * np.uint32(10)
+    return (h % np.uint32(360)).astype(np.float32) * np.float32(np.pi / 180.0)
+
+
+def ssao_reference(
+    position: np.ndarray,
+    normal: np.ndarray,
+    covered: np.ndarray,
+    view_depth: np.ndarray,
+    samples: np.ndarray,
+    radius: float,
+    bias: float,
+    intensity: float,
+    proj_scale: float,
+) -> np.ndarray:
+    """Ambient obscurance of every pixel, the formula both backends implement.
+
+    For pixel (x, y) with world position C, unit normal n and view depth d > 0, and each sample
+    j of this frame (angle a_j, alpha_j):
+
+    * screen radius ``r_px = radius * proj_scale / d`` (proj_scale = H / (2 tan(fov / 2)));
+    * ``phi = a_j + rotation(x, y)``; sample pixel ``(x, y) + floor(alpha_j * r_px * (cos phi,
+      sin phi) + 0.5)`` in window coordinates (y up); samples off screen or on background add 0;
+    * ``v = Q - C`` (Q the sample's world position);
+      ``o_j = max(1 - v.v / radius^2, 0)^3 * max(v.n - bias, 0) / sqrt(v.v + eps * radius^2)``;
+    * ``ao = clamp(1 - intensity * sum_j o_j / m, 0, 1)``; background pixels get ao = 1.
+
+    Arrays are window-ordered (row 0 at the bottom), float32; returns (H, W) float32.
+    """
+    h, w = covered.shape
+    ys, xs = np.mgrid[0:h, 0:w]
+    rotation = ssao_rotation(xs, ys)
+    r_px = np.float32(radius * proj_scale) / np.maximum(view_depth, np.float32(1e-30))
+    total = np.zeros((h, w), np.float32)
+    r2 = np.float32(radius * radius)
+    for angle, alpha in samples.astype(np.float32):
+        phi = np.float32(angle) + rotation
+        sx = xs + np.floor(alpha * r_px * np.cos(phi) + np.float32(0.5)).astype(np.int64)
+        sy = ys + np.floor(alpha * r_px * np.sin(phi) + np.float32(0.5)).astype(np.int64)
+        inside = (sx >= 0) & (sx < w) & (sy >= 0) & (sy < h)
+        sxc, syc = np.clip(sx, 0, w - 1), np.clip(sy, 0, h - 1)
+        valid = inside & covered[syc, sxc]
+        v = position[syc, sxc] - position
+        vv = np.sum(v * v, axis=-1)
+        vn = np.sum(v * normal, axis=-1)
+        falloff = np.maximum(np.float32(1.0) - vv / r2, np.float32(0.0)) ** 3
+        term = falloff * np.maximum(vn - np.float32(bias), 0) / np.sqrt(vv + SSAO_EPSILON * r2)
+        total += np.where(valid, term, np.float32(0.0))
+    ao = np.clip(np.float32(1.0) - np.float32(intensity) * total / len(samples), 0.0, 1.0)
+    return np.where(covered, ao, np.float32(1.0)).astype(np.float32)
+
+
+def quantize(values: np.ndarray, fmt: str) -> np.ndarray:
+    """Round float32 values as the accumulation format stores them (nearest rounding)."""
+    values = np.asarray(values, np.float32)
+    if fmt == "rgba8":
+        return (np.floor(np.clip(values, 0.0, 1.0) * 255.0 + 0.5) / 255.0).astype(np.float32)
+    if fmt == "rgba16f":
+        return values.astype(np.float16).astype(np.float32)
+    return values

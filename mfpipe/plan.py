@@ -1,0 +1,311 @@
+"""Pipeline -> Plan: which passes exist, what each re-runs on, the frame count and the samples.
+
+This is where "simulate only the effects a scene calls for" lives. A pass exists only if an
+enabled effect needs it, and re-runs in frame i only if one of its per-frame inputs varies or a
+pass it reads re-ran. Pure function of the pipeline and the prepared scene's bounds: no GPU.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from . import conventions as cv
+from .kernels import disc_kernel, spiral_kernel, square_kernel
+from .prepare import PreparedScene
+from .schemas import SSAO, AntiAliasing, DepthOfField, Pipeline, SoftShadows
+
+PER_FRAME_INPUTS = ("ndc_offset", "coc", "light", "ssao")
+"""Names of the per-frame sample streams (see FrameSamples)."""
+
+
+@dataclass(frozen=True)
+class Pass:
+    """One render pass: its per-frame inputs, the passes it reads, and what it writes."""
+
+    name: str
+    inputs: tuple[str, ...]
+    reads: tuple[str, ...]
+    writes: tuple[str, ...]
+    doc: str
+
+
+@dataclass(frozen=True)
+class FrameSamples:
+    """All frames' samples, computed once in float64 (backends receive float32 copies)."""
+
+    ndc_offset: np.ndarray
+    """(n, 2) NDC offset per frame: 2 * pixel offset / (W, H)."""
+    coc: np.ndarray
+    """(n, 2) view-space lens offset factor per frame (circle-of-confusion point)."""
+    light_dir: np.ndarray
+    """(n, 3) unit direction towards the light per frame."""
+    light_view_proj: np.ndarray
+    """(n, 4, 4) world(local)-to-light-clip matrix per frame."""
+    ssao: np.ndarray
+    """(n, m, 2) spiral samples (angle in radians, alpha in (0, 1)) per frame; m = 0 without SSAO."""
+
+    def frame(self, i: int) -> Frame:
+        """The float32 samples of frame i."""
+        return Frame(
+            index=i,
+            ndc_offset=self.ndc_offset[i].astype(np.float32),
+            coc=self.coc[i].astype(np.float32),
+            light_dir=self.light_dir[i].astype(np.float32),
+            light_view_proj=self.light_view_proj[i].astype(np.float32),
+            ssao=self.ssao[i].astype(np.float32),
+        )
+
+
+@dataclass(frozen=True)
+class Frame:
+    """One intermediate frame's samples, float32, as handed to a backend."""
+
+    index: int
+    ndc_offset: np.ndarray
+    coc: np.ndarray
+    light_dir: np.ndarray
+    light_view_proj: np.ndarray
+    ssao: np.ndarray
+
+
+@dataclass(frozen=True)
+class CameraSetup:
+    """The camera in the prepared scene's local frame (float64)."""
+
+    eye: np.ndarray
+    target: np.ndarray
+    view: np.ndarray
+    proj: np.ndarray
+    near: float
+    far: float
+    fov: float
+    focal_distance: float
+    proj_scale: float
+    """Pixels per world unit at view depth 1: H / (2 tan(fov / 2))."""
+
+
+@dataclass(frozen=True)
+class Plan:
+    """What a backend must do, frame by frame; backends never decide any of it."""
+
+    size: tuple[int, int]
+    frames: int
+    passes: tuple[Pass, ...]
+    varying: frozenset[str]
+    samples: FrameSamples
+    camera: CameraSetup
+    accumulation_format: str
+    rounding: str
+    rounding_seed: int
+    light_intensity: float
+    light_ambient: float
+    background: np.ndarray
+    shadow_map_size: int = 0
+    shadow_bias: float = 0.0
+    """Shadow depth bias in window-depth units of the light's projection."""
+    ssao_radius: float = 0.0
+    ssao_bias: float = 0.0
+    ssao_intensity: float = 0.0
+    notes: tuple[str, ...] = field(default_factory=tuple)
+
+    def has(self, name: str) -> bool:
+        """Whether the plan contains the pass."""
+        return any(p.name == name for p in self.passes)
+
+    def dirty(self, i: int) -> frozenset[str]:
+        """Passes that must run in frame i (all of them in frame 0)."""
+        if i == 0:
+            return frozenset(p.name for p in self.passes)
+        run: set[str] = set()
+        for p in self.passes:  # passes are in dependency order
+            if p.name == "accumulate" or self.varying.intersection(p.inputs) or run.intersection(
+                p.reads
+            ):
+                run.add(p.name)
+        return frozenset(run)
+
+    def describe(self) -> dict:
+        """A JSON-ready summary: size, n, passes with per-frame inputs and when they run."""
+        once = self.dirty(1) if self.frames > 1 else frozenset()
+        return {
+            "size": list(self.size),
+            "frames": self.frames,
+            "accumulation": {"format": self.accumulation_format, "rounding": self.rounding},
+            "varying": sorted(self.varying),
+            "passes": [
+                {
+                    "name": p.name,
+                    "inputs": list(p.inputs),
+                    "reads": list(p.reads),
+                    "writes": list(p.writes),
+                    "runs": "every frame" if p.name in once else "frame 0 only",
+                    "doc": p.doc,
+                }
+                for p in self.passes
+            ],
+            "notes": list(self.notes),
+        }
+
+
+def _camera(pipeline: Pipeline, scene: PreparedScene) -> CameraSetup:
+    """Resolve auto framing and clip planes; all in the scene's local (re-centred) frame."""
+    cam = pipeline.scene.camera
+    width, height = pipeline.output.size
+    aspect = width / height
+    lo, hi = scene.data_bounds
+    radius = max(0.5 * float(np.linalg.norm(hi - lo)), 1e-6)
+    target = (lo + hi) / 2 if cam.target == "auto" else np.asarray(cam.target) - scene.origin
+    if cam.eye == "auto":
+        half_fov = math.radians(cam.fov) / 2
+        half_fov = min(half_fov, math.atan(math.tan(half_fov) * aspect))
+        distance = 1.05 * radius / math.sin(half_fov)
+        az, el = math.radians(cam.azimuth), math.radians(cam.elevation)
+        direction = np.array([math.cos(el) * math.cos(az), math.cos(el) * math.sin(az), math.sin(el)])
+        eye = target + distance * direction
+    else:
+        eye = np.asarray(cam.eye, np.float64) - scene.origin
+    if np.allclose(eye, target):
+        raise ValueError("camera eye and target coincide")
+    view = cv.look_at(eye, target, np.asarray(cam.up, np.float64))
+    near, far = cam.near, cam.far
+    if near == "auto" or far == "auto":
+        corners = np.array([[x, y, z] for x in scene.bounds[:, 0] for y in scene.bounds[:, 1]
+                            for z in scene.bounds[:, 2]])
+        depth = -(view[:3, :3] @ corners.T + view[:3, 3:4])[2]
+        auto_far = max(float(depth.max()) * 1.05, 1e-6)
+        auto_near = max(float(depth.min()) * 0.95, auto_far * 1e-4)
+        near = auto_near if near == "auto" else near
+        far = auto_far if far == "auto" else far
+        if far <= near:
+            far = near * 10.0
+    focal = float(np.linalg.norm(target - eye))
+    dof = pipeline.effect("depth_of_field")
+    if isinstance(dof, DepthOfField) and dof.focal_distance != "auto":
+        focal = float(dof.focal_distance)
+    return CameraSetup(
+        eye=eye,
+        target=target,
+        view=view,
+        proj=cv.perspective(cam.fov, aspect, near, far),
+        near=float(near),
+        far=float(far),
+        fov=cam.fov,
+        focal_distance=focal,
+        proj_scale=height / (2.0 * math.tan(math.radians(cam.fov) / 2.0)),
+    )
+
+
+def _light_matrices(direction: np.ndarray, scene: PreparedScene) -> np.ndarray:
+    """Orthographic light view-projection per direction, fitted to the scene's bounding sphere."""
+    centre = scene.bounds.mean(axis=0)
+    radius = max(0.5 * float(np.linalg.norm(scene.bounds[1] - scene.bounds[0])), 1e-6)
+    proj = cv.orthographic(radius, radius, 0.0, 2.0 * radius)
+    out = np.empty((len(direction), 4, 4))
+    for k, d in enumerate(direction):
+        up = np.array([0.0, 0.0, 1.0]) if abs(d[2]) < 0.999 else np.array([0.0, 1.0, 0.0])
+        out[k] = proj @ cv.look_at(centre + d * radius, centre, up)
+    return out
+
+
+def make_plan(pipeline: Pipeline, scene: PreparedScene, frames: int | None = None) -> Plan:
+    """Plan the passes and samples of a pipeline for a prepared scene (frames overrides n)."""
+    requested = pipeline.frames if frames is None else frames
+    if requested < 1:
+        raise ValueError(f"frames must be >= 1, got {requested}")
+    width, height = pipeline.output.size
+    aa = pipeline.effect("antialiasing")
+    dof = pipeline.effect("depth_of_field")
+    ssao = pipeline.effect("ssao")
+    shadows = pipeline.effect("soft_shadows")
+    light = pipeline.scene.light
+    notes: list[str] = []
+
+    varying: set[str] = set()
+    if isinstance(aa, AntiAliasing):
+        varying.add("ndc_offset")
+    if isinstance(dof, DepthOfField) and dof.coc > 0.0:
+        varying.add("coc")
+    elif isinstance(dof, DepthOfField):
+        notes.append("depth_of_field has coc = 0: no lens offsets are planned")
+    if isinstance(shadows, SoftShadows) and light.angular_radius > 0.0:
+        varying.add("light")
+    if isinstance(ssao, SSAO):
+        varying.add("ssao")
+    n = requested if varying else 1
+    if requested > 1 and not varying:
+        message = f"nothing varies per frame: planning n = 1 instead of the {requested} asked for"
+        warnings.warn(message, stacklevel=2)
+        notes.append(message)
+    if n == 1:
+        varying.clear()
+
+    zeros2 = np.zeros((n, 2))
+    ndc = zeros2
+    if "ndc_offset" in varying:
+        ndc = 2.0 * square_kernel(aa.kernel.type, n, aa.kernel.seed, aa.kernel.order)
+        ndc = ndc / np.array([width, height], np.float64)
+    coc = zeros2
+    if "coc" in varying:
+        coc = dof.coc * disc_kernel(dof.kernel.type, n, dof.kernel.seed, dof.kernel.order)
+
+    base = cv.normalize(light.direction)
+    light_dir = np.tile(base, (n, 1))
+    if "light" in varying:
+        disc = disc_kernel(shadows.kernel.type, n, shadows.kernel.seed, shadows.kernel.order)
+        t1, t2 = cv.orthonormal_basis(base)
+        spread = math.tan(math.radians(light.angular_radius))
+        tilted = base + spread * (disc[:, :1] * t1 + disc[:, 1:] * t2)
+        light_dir = tilted / np.linalg.norm(tilted, axis=1, keepdims=True)
+
+    ssao_samples = np.zeros((n, 0, 2))
+    if isinstance(ssao, SSAO):
+        ssao_samples = spiral_kernel(ssao.samples_per_frame, ssao.spiral_turns, n).copy()
+        if ssao.kernel.order == "sequential":  # frame i gets s(i*m + j) instead of s(j*n + i)
+            flat = ssao_samples.transpose(1, 0, 2).reshape(-1, 2)
+            ssao_samples = flat.reshape(n, ssao.samples_per_frame, 2)
+        if ssao.kernel.seed:
+            ssao_samples[..., 0] += np.random.default_rng(ssao.kernel.seed).uniform(0, 2 * np.pi)
+
+    has_shadows = isinstance(shadows, SoftShadows)
+    light_view_proj = _light_matrices(light_dir, scene) if has_shadows else np.tile(np.eye(4), (n, 1, 1))
+
+    passes: list[Pass] = []
+    if has_shadows:
+        passes.append(Pass("shadow", ("light",), (), ("shadow_map",),
+                           "depth from the light of this frame (orthographic)"))
+    passes.append(Pass("geometry", ("ndc_offset", "coc"), (), ("albedo", "normal", "position", "depth"),
+                       "rasterize with the frame's NDC and lens offsets into the G-buffer"))
+    if isinstance(ssao, SSAO):
+        passes.append(Pass("ssao", ("ssao",), ("geometry",), ("ao",),
+                           "ambient obscurance with the frame's spiral slice"))
+    shade_reads = tuple(p.name for p in passes)
+    passes.append(Pass("shade", ("light",), shade_reads, ("frame",),
+                       "albedo * (ambient * ao + intensity * max(n.l, 0) * shadow)"))
+    passes.append(Pass("accumulate", (), ("shade",), ("accumulated",),
+                       f"acc += (frame - acc) / (i + 1) in {pipeline.accumulation.format}"))
+
+    radius = max(0.5 * float(np.linalg.norm(scene.bounds[1] - scene.bounds[0])), 1e-6)
+    return Plan(
+        size=(width, height),
+        frames=n,
+        passes=tuple(passes),
+        varying=frozenset(varying),
+        samples=FrameSamples(ndc, coc, light_dir, light_view_proj, ssao_samples),
+        camera=_camera(pipeline, scene),
+        accumulation_format=pipeline.accumulation.format,
+        rounding=pipeline.accumulation.rounding,
+        rounding_seed=pipeline.accumulation.seed,
+        light_intensity=light.intensity,
+        light_ambient=light.ambient,
+        background=scene.background,
+        shadow_map_size=shadows.map_size if has_shadows else 0,
+        shadow_bias=shadows.bias / (2.0 * radius) if has_shadows else 0.0,
+        ssao_radius=ssao.radius if isinstance(ssao, SSAO) else 0.0,
+        ssao_bias=ssao.bias if isinstance(ssao, SSAO) else 0.0,
+        ssao_intensity=ssao.intensity if isinstance(ssao, SSAO) else 0.0,
+        notes=tuple(notes),
+    )

@@ -1,0 +1,91 @@
+"""Scene -> PreparedScene: all layers' triangles, re-centred in float64, then cast to float32.
+
+Re-centring first is what keeps geo-referenced scenes (10^6..10^7 m from the origin) exact:
+float32 has a step of 0.5 m at 5e6 m, far coarser than a sub-pixel offset.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .errors import SceneError
+from .schemas import Scene, srgb_to_linear
+from .sources import Triangles, build_layer
+
+
+@dataclass(frozen=True)
+class PreparedScene:
+    """Geometry ready for a backend, in a float64-re-centred frame (world = local + origin)."""
+
+    positions: np.ndarray
+    """(F, 3, 3) float32 vertex positions relative to origin."""
+    normals: np.ndarray
+    """(F, 3) float32 unit face normals (z up for degenerate faces)."""
+    colors: np.ndarray
+    """(F, 3) float32 linear albedo per face."""
+    origin: np.ndarray
+    """(3,) float64 world position of the local frame's origin."""
+    data_bounds: np.ndarray
+    """(2, 3) float64 min/max of the data layers (no ground), local frame."""
+    bounds: np.ndarray
+    """(2, 3) float64 min/max of everything drawn, ground included, local frame."""
+    objects: int
+    """Number of data objects (boxes, cells, meshes)."""
+    background: np.ndarray
+    """(3,) float32 linear background colour."""
+
+    @property
+    def triangle_count(self) -> int:
+        """Number of triangles, ground included."""
+        return len(self.positions)
+
+
+def face_normals(positions: np.ndarray) -> np.ndarray:
+    """Unit normals of counter-clockwise faces (float64); (0, 0, 1) where the area is zero."""
+    cross = np.cross(positions[:, 1] - positions[:, 0], positions[:, 2] - positions[:, 0])
+    length = np.linalg.norm(cross, axis=1, keepdims=True)
+    safe = np.where(length > 0.0, length, 1.0)
+    return np.where(length > 0.0, cross / safe, np.array([0.0, 0.0, 1.0]))
+
+
+def _ground(scene: Scene, data_bounds: np.ndarray) -> Triangles | None:
+    """Two triangles under the data, extended by the ground's margin."""
+    if scene.ground is None:
+        return None
+    lo, hi = data_bounds
+    pad = scene.ground.margin * max(hi[0] - lo[0], hi[1] - lo[1], 1e-9)
+    z = lo[2] if scene.ground.z == "auto" else scene.ground.z
+    x0, y0, x1, y1 = lo[0] - pad, lo[1] - pad, hi[0] + pad, hi[1] + pad
+    quad = np.array(
+        [[[x0, y0, z], [x1, y0, z], [x1, y1, z]], [[x0, y0, z], [x1, y1, z], [x0, y1, z]]]
+    )
+    colour = np.tile(srgb_to_linear(scene.ground.color), (2, 1))
+    return Triangles(quad, colour, 0)
+
+
+def prepare_scene(scene: Scene) -> PreparedScene:
+    """Build every layer, add the ground, re-centre in float64 and cast to float32."""
+    data = Triangles.concatenate([build_layer(layer) for layer in scene.layers])
+    if len(data.positions) == 0:
+        raise SceneError("the scene has no triangles: every layer came out empty")
+    if not np.isfinite(data.positions).all():
+        raise SceneError("scene geometry contains NaN or infinity")
+    flat = data.positions.reshape(-1, 3)
+    world_bounds = np.stack([flat.min(axis=0), flat.max(axis=0)])
+    origin = world_bounds.mean(axis=0)
+    ground = _ground(scene, world_bounds)
+    everything = Triangles.concatenate([data, ground]) if ground else data
+    local = everything.positions - origin
+    local_flat = local.reshape(-1, 3)
+    return PreparedScene(
+        positions=local.astype(np.float32),
+        normals=face_normals(local).astype(np.float32),
+        colors=everything.colors.astype(np.float32),
+        origin=origin,
+        data_bounds=world_bounds - origin,
+        bounds=np.stack([local_flat.min(axis=0), local_flat.max(axis=0)]),
+        objects=data.objects,
+        background=np.asarray(srgb_to_linear(scene.background), np.float32),
+    )

@@ -1,0 +1,170 @@
+"""The paper's progressive loop: render intermediate frame i, blend with weight 1/(i+1), stop at n.
+
+`Renderer` is the interactive object a GUI drives like the paper's requestAnimationFrame loop:
+``step()`` renders the next frame(s) until the multi-frame is complete, ``invalidate()`` restarts
+at frame 0 re-running only the passes that depend on what changed, ``image()`` reads back the
+multi-frame so far (always normalised: the running mean of the frames accumulated).
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Iterable
+
+import numpy as np
+
+from .backends import Backend, create
+from .loader import load
+from .plan import Plan, make_plan
+from .prepare import PreparedScene, prepare_scene
+from .schemas import Pipeline
+
+PASS_DEPENDS_ON = {
+    "camera": ("geometry",),
+    "light": ("shadow", "shade"),
+    "antialiasing": ("geometry",),
+    "depth_of_field": ("geometry",),
+    "ssao": ("ssao",),
+    "soft_shadows": ("shadow",),
+    "accumulation": ("accumulate",),
+}
+"""What a change touches -> the passes that must re-run (and everything that reads them)."""
+
+
+def with_overrides(
+    pipeline: Pipeline, frames: int | None = None, size: tuple[int, int] | None = None
+) -> Pipeline:
+    """The pipeline with frames and/or output size replaced (validated again)."""
+    data = pipeline.model_dump()
+    if frames is not None:
+        data["frames"] = frames
+    if size is not None:
+        data["output"]["size"] = list(size)
+    return Pipeline.model_validate(data)
+
+
+def _structure(plan: Plan) -> tuple:
+    """What a backend's resources depend on: passes, size, format, shadow map size, SSAO m."""
+    return (
+        tuple(p.name for p in plan.passes),
+        plan.size,
+        plan.accumulation_format,
+        plan.shadow_map_size,
+        plan.samples.ssao.shape[1],
+    )
+
+
+class Renderer:
+    """Runs one pipeline progressively on one backend; use as a context manager."""
+
+    def __init__(
+        self,
+        pipeline: Pipeline | dict | str,
+        backend: str | list[str] | None = None,
+        frames: int | None = None,
+        size: tuple[int, int] | None = None,
+        profile: bool = False,
+    ) -> None:
+        self.pipeline = with_overrides(load(pipeline), frames, size)
+        self.backend_spec = backend or self.pipeline.backends
+        started = time.perf_counter()
+        self.scene: PreparedScene = prepare_scene(self.pipeline.scene)
+        self.plan: Plan = make_plan(self.pipeline, self.scene)
+        self.setup_times = {"prepare": time.perf_counter() - started}
+        self.backend: Backend = create(self.backend_spec)
+        self.backend.profile = profile
+        self._open()
+        self.frame = 0
+        self.frame_times: list[float] = []
+        self._pending: frozenset[str] | None = None
+
+    def _open(self) -> None:
+        started = time.perf_counter()
+        try:
+            self.backend.open(self.scene, self.plan)
+            self.backend.sync()
+        except BaseException:
+            self.backend.close()
+            raise
+        self.setup_times["open"] = time.perf_counter() - started
+
+    @property
+    def frames(self) -> int:
+        """The multi-frame number n of the current plan."""
+        return self.plan.frames
+
+    @property
+    def done(self) -> bool:
+        """Whether all n frames have been accumulated."""
+        return self.frame >= self.plan.frames
+
+    def step(self, count: int = 1) -> int:
+        """Render up to count more intermediate frames; returns how many were rendered."""
+        rendered = 0
+        while rendered < count and not self.done:
+            i = self.frame
+            dirty = self.plan.dirty(i)
+            if self._pending is not None:
+                dirty, self._pending = self._pending, None
+            started = time.perf_counter()
+            self.backend.render(self.plan.samples.frame(i), dirty)
+            self.backend.accumulate(1.0 / (i + 1))
+            self.backend.sync()
+            self.frame_times.append(time.perf_counter() - started)
+            self.frame += 1
+            rendered += 1
+        return rendered
+
+    def run(self) -> None:
+        """Render the remaining frames of the multi-frame."""
+        self.step(self.plan.frames - self.frame)
+
+    def image(self, what: str = "accumulated") -> np.ndarray:
+        """Read back a buffer (float32, top row first); the multi-frame so far by default."""
+        return self.backend.read(what)  # type: ignore[arg-type]
+
+    def invalidate(self, what: Iterable[str], pipeline: Pipeline | dict | str | None = None) -> None:
+        """Restart at frame 0 after a change; only the affected passes re-run in the new frame 0.
+
+        what names the changes ("camera", "light", "scene", an effect type, "accumulation");
+        pipeline, when given, is the changed pipeline. A change of scene data, of the pass list,
+        size or format re-opens the backend; anything else only updates the plan's uniforms.
+        """
+        what = set(what)
+        if pipeline is not None:
+            self.pipeline = load(pipeline)
+        unknown = what - set(PASS_DEPENDS_ON) - {"scene"}
+        if unknown:
+            raise ValueError(f"unknown change(s) {sorted(unknown)}; known: scene, "
+                             + ", ".join(PASS_DEPENDS_ON))
+        old = self.plan
+        if "scene" in what:
+            self.scene = prepare_scene(self.pipeline.scene)
+        self.plan = make_plan(self.pipeline, self.scene)
+        self.frame = 0
+        self.frame_times = []
+        if "scene" in what or _structure(self.plan) != _structure(old):
+            self.backend.close()
+            self._open()
+            self._pending = None
+            return
+        self.backend.update(self.plan)
+        touched = {p for change in what for p in PASS_DEPENDS_ON[change]}
+        run: set[str] = set()
+        for p in self.plan.passes:
+            # a pass with varying inputs holds frame n-1's result, not frame 0's: re-run it too
+            if (p.name in touched or old.varying.intersection(p.inputs)
+                    or self.plan.varying.intersection(p.inputs) or run.intersection(p.reads)
+                    or p.name == "accumulate"):
+                run.add(p.name)
+        self._pending = frozenset(run)
+
+    def close(self) -> None:
+        """Release the backend's resources."""
+        self.backend.close()
+
+    def __enter__(self) -> Renderer:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()

@@ -1,0 +1,58 @@
+"""Axis-aligned boxes -> 12 triangles each, vectorised over all boxes."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..schemas import BoxesLayer, srgb_to_linear
+from .triangles import Triangles
+
+# Corner k of the unit box has offsets (k & 1, (k >> 1) & 1, (k >> 2) & 1) along (x, y, z).
+_CORNERS = np.array([[(k & 1), (k >> 1) & 1, (k >> 2) & 1] for k in range(8)], dtype=np.float64)
+# Two counter-clockwise (outward-facing) triangles per face: -z, +z, -y, +y, -x, +x.
+_FACES = np.array(
+    [
+        [0, 2, 3], [0, 3, 1],  # bottom (-z)
+        [4, 5, 7], [4, 7, 6],  # top (+z)
+        [0, 1, 5], [0, 5, 4],  # front (-y)
+        [2, 6, 7], [2, 7, 3],  # back (+y)
+        [0, 4, 6], [0, 6, 2],  # left (-x)
+        [1, 3, 7], [1, 7, 5],  # right (+x)
+    ]
+)  # fmt: skip
+
+
+def box_triangles(
+    origin: np.ndarray, extent: np.ndarray, colors: np.ndarray, drop_degenerate: bool = True
+) -> Triangles:
+    """Triangles of boxes with min corners origin (B, 3), sizes extent (B, 3), colours (B, 3).
+
+    Faces of zero area (the sides of a zero-height box, say) cover no pixel and are dropped.
+    """
+    corners = origin[:, None, :] + extent[:, None, :] * _CORNERS[None, :, :]  # (B, 8, 3)
+    positions = corners[:, _FACES, :].reshape(-1, 3, 3)
+    face_colors = np.repeat(colors, len(_FACES), axis=0)
+    if drop_degenerate:
+        edge1 = positions[:, 1] - positions[:, 0]
+        edge2 = positions[:, 2] - positions[:, 0]
+        keep = np.linalg.norm(np.cross(edge1, edge2), axis=1) > 0.0
+        positions, face_colors = positions[keep], face_colors[keep]
+    return Triangles(positions, face_colors, len(origin))
+
+
+def boxes_layer(layer: BoxesLayer) -> Triangles:
+    """The triangles of a `boxes` layer (records or columns)."""
+    boxes = layer.boxes
+    if isinstance(boxes, list):
+        table = np.array([[b.x, b.y, b.z, b.width, b.depth, b.height] for b in boxes], np.float64)
+        colors = np.array([srgb_to_linear(b.color) for b in boxes], np.float64)
+    else:
+        count = len(boxes.x)
+        z = boxes.z if boxes.z is not None else [0.0] * count
+        table = np.column_stack([boxes.x, boxes.y, z, boxes.width, boxes.depth, boxes.height])
+        table = table.astype(np.float64)
+        if isinstance(boxes.color, list):
+            colors = np.array([srgb_to_linear(c) for c in boxes.color], np.float64)
+        else:
+            colors = np.tile(srgb_to_linear(boxes.color), (count, 1))
+    return box_triangles(table[:, :3], table[:, 3:], colors)

@@ -1,0 +1,34 @@
+"""A triangle soup with one linear colour per face: what every geometry source produces."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class Triangles:
+    """Triangles in float64 world coordinates, counter-clockwise seen from the front."""
+
+    positions: np.ndarray
+    """(F, 3, 3) float64: vertex k of face f is positions[f, k]."""
+    colors: np.ndarray
+    """(F, 3) float64 linear RGB per face."""
+    objects: int
+    """How many data objects (boxes, cells, meshes) the faces came from."""
+
+    def __post_init__(self) -> None:
+        if self.positions.ndim != 3 or self.positions.shape[1:] != (3, 3):
+            raise ValueError(f"positions must be (F, 3, 3), got {self.positions.shape}")
+        if self.colors.shape != (self.positions.shape[0], 3):
+            raise ValueError(f"colors must be (F, 3), got {self.colors.shape}")
+
+    @staticmethod
+    def concatenate(parts: list[Triangles]) -> Triangles:
+        """All parts as one soup, in order."""
+        return Triangles(
+            np.concatenate([p.positions for p in parts]).reshape(-1, 3, 3),
+            np.concatenate([p.colors for p in parts]).reshape(-1, 3),
+            sum(p.objects for p in parts),
+        )

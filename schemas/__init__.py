@@ -1,0 +1,32 @@
+"""Pydantic models of an mfpipe pipeline: pure data, strict, with units in every field's docs."""
+
+from .common import srgb_to_linear
+from .effects import SSAO, AntiAliasing, DepthOfField, Effect, SoftShadows
+from .kernel import Kernel, SpiralKernel
+from .layers import Box, BoxColumns, BoxesLayer, Layer, MeshLayer
+from .pipeline import Accumulation, Agreement, Output, Pipeline
+from .scene import Camera, Ground, Light, Scene
+
+__all__ = [
+    "SSAO",
+    "Accumulation",
+    "Agreement",
+    "AntiAliasing",
+    "Box",
+    "BoxColumns",
+    "BoxesLayer",
+    "Camera",
+    "DepthOfField",
+    "Effect",
+    "Ground",
+    "Kernel",
+    "Layer",
+    "Light",
+    "MeshLayer",
+    "Output",
+    "Pipeline",
+    "Scene",
+    "SoftShadows",
+    "SpiralKernel",
+    "srgb_to_linear",
+]
