@@ -28,8 +28,8 @@ SSAO (``ssao``), see :func:`ssao_reference`
 Accumulation
     ``acc_i = acc_{i-1} + (IF_i - acc_{i-1}) * w_i`` with ``w_i = 1 / (i + 1)``, in float32, then
     stored: rgba32f as is; rgba16f rounded to nearest even half; rgba8 as
-    ``floor(v * 255 + 0.5) / 255`` (nearest) or ``floor(v * 255 + u) / 255`` with ``u = noise(x, y, i, seed)`` (stochastic),
-    clamped to [0, 1].
+    ``floor(v * 255 + 0.5) / 255`` (nearest) or ``floor(v * 255 + u) / 255`` with
+    ``u = noise_unit(x, y, i, seed)`` (stochastic), clamped to [0, 1].
 """
 
 from __future__ import annotations

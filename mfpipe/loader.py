@@ -14,21 +14,22 @@ from .schemas import Pipeline
 
 
 def _field_path(loc: tuple[Any, ...], data: Any) -> list[Any]:
-    """The error location as it appears in the data (union and tag names dropped)."""
+    """The error location as it stands in the data: union members and type tags dropped."""
     shown: list[Any] = []
     node = data
+    tagged = None  # the node whose discriminator tag was already passed
     for part in loc:
-        if isinstance(node, dict) and part in node:
+        if isinstance(node, dict) and part == node.get("type") and tagged is not node:
+            tagged = node
+            continue  # the discriminator tag of a tagged union (it can equal a key's name)
+        if (isinstance(node, dict) and part in node) or (
+            isinstance(node, list) and isinstance(part, int) and 0 <= part < len(node)
+        ):
             node = node[part]
-        elif isinstance(node, list) and isinstance(part, int) and 0 <= part < len(node):
-            node = node[part]
-        elif isinstance(node, dict | list):
-            if isinstance(part, str) and not isinstance(node, list) and "[" not in part:
-                shown.append(part)  # a missing key: name it, there is nothing below
-                node = None
-            continue  # a union member or discriminator tag: not part of the file's path
+        elif isinstance(part, str) and (part[:1].isupper() or "[" in part):
+            continue  # the member name of a plain union (BoxColumns, list[Box], ...)
         else:
-            continue
+            node = None  # a missing key: nothing below it in the data
         shown.append(part)
     return shown
 
@@ -82,8 +83,9 @@ def parse_text(text: str, source: str) -> tuple[Any, yaml.Node | None]:
         raise PipelineError(source, [f"(file): not valid YAML: {exc}"]) from exc
 
 
-def validate(data: Any, source: str = "<dict>", base_dir: Path | None = None,
-             marks: yaml.Node | None = None) -> Pipeline:
+def validate(
+    data: Any, source: str = "<dict>", base_dir: Path | None = None, marks: yaml.Node | None = None
+) -> Pipeline:
     """Validate parsed data as a Pipeline; relative paths resolve against base_dir."""
     if not isinstance(data, dict):
         kind = "empty" if data is None else type(data).__name__

@@ -21,6 +21,23 @@ from .schemas import SSAO, AntiAliasing, DepthOfField, Pipeline, SoftShadows
 PER_FRAME_INPUTS = ("ndc_offset", "coc", "light", "ssao")
 """Names of the per-frame sample streams (see FrameSamples)."""
 
+TYPICAL_DIFFERENCE = 0.1
+"""A frame-to-frame difference (AA edge, penumbra, AO noise) the format must keep resolving."""
+
+HALF_STEP = {"rgba8": 0.5 / 255.0, "rgba16f": 2.0**-12, "rgba32f": 2.0**-25}
+"""Half the storage step just below 1.0: an update smaller than this rounds away (nearest)."""
+
+
+def resolvable_frames(fmt: str, rounding: str) -> int | None:
+    """Frames after which a TYPICAL_DIFFERENCE update rounds away; None if it never does.
+
+    With nearest rounding, frame i moves the mean by (IF - acc) / (i + 1), which is lost once it
+    is under half a storage step. Stochastic rounding keeps the expected value and never stalls.
+    """
+    if rounding == "stochastic":
+        return None
+    return int(TYPICAL_DIFFERENCE / HALF_STEP[fmt])
+
 
 @dataclass(frozen=True)
 class Pass:
@@ -46,7 +63,7 @@ class FrameSamples:
     light_view_proj: np.ndarray
     """(n, 4, 4) world(local)-to-light-clip matrix per frame."""
     ssao: np.ndarray
-    """(n, m, 2) spiral samples (angle in radians, alpha in (0, 1)) per frame; m = 0 without SSAO."""
+    """(n, m, 2) spiral samples (angle radians, alpha in (0, 1)) per frame; m = 0 without SSAO."""
 
     def frame(self, i: int) -> Frame:
         """The float32 samples of frame i."""
@@ -122,8 +139,10 @@ class Plan:
             return frozenset(p.name for p in self.passes)
         run: set[str] = set()
         for p in self.passes:  # passes are in dependency order
-            if p.name == "accumulate" or self.varying.intersection(p.inputs) or run.intersection(
-                p.reads
+            if (
+                p.name == "accumulate"
+                or self.varying.intersection(p.inputs)
+                or run.intersection(p.reads)
             ):
                 run.add(p.name)
         return frozenset(run)
@@ -164,7 +183,9 @@ def _camera(pipeline: Pipeline, scene: PreparedScene) -> CameraSetup:
         half_fov = min(half_fov, math.atan(math.tan(half_fov) * aspect))
         distance = 1.05 * radius / math.sin(half_fov)
         az, el = math.radians(cam.azimuth), math.radians(cam.elevation)
-        direction = np.array([math.cos(el) * math.cos(az), math.cos(el) * math.sin(az), math.sin(el)])
+        direction = np.array(
+            [math.cos(el) * math.cos(az), math.cos(el) * math.sin(az), math.sin(el)]
+        )
         eye = target + distance * direction
     else:
         eye = np.asarray(cam.eye, np.float64) - scene.origin
@@ -173,8 +194,14 @@ def _camera(pipeline: Pipeline, scene: PreparedScene) -> CameraSetup:
     view = cv.look_at(eye, target, np.asarray(cam.up, np.float64))
     near, far = cam.near, cam.far
     if near == "auto" or far == "auto":
-        corners = np.array([[x, y, z] for x in scene.bounds[:, 0] for y in scene.bounds[:, 1]
-                            for z in scene.bounds[:, 2]])
+        corners = np.array(
+            [
+                [x, y, z]
+                for x in scene.bounds[:, 0]
+                for y in scene.bounds[:, 1]
+                for z in scene.bounds[:, 2]
+            ]
+        )
         depth = -(view[:3, :3] @ corners.T + view[:3, 3:4])[2]
         auto_far = max(float(depth.max()) * 1.05, 1e-6)
         auto_near = max(float(depth.min()) * 0.95, auto_far * 1e-4)
@@ -242,6 +269,16 @@ def make_plan(pipeline: Pipeline, scene: PreparedScene, frames: int | None = Non
         notes.append(message)
     if n == 1:
         varying.clear()
+    limit = resolvable_frames(pipeline.accumulation.format, pipeline.accumulation.rounding)
+    if limit is not None and n > limit:
+        message = (
+            f"{pipeline.accumulation.format} with {pipeline.accumulation.rounding} "
+            f"rounding stops resolving a {TYPICAL_DIFFERENCE} difference after about "
+            f"{limit} frames; frames beyond that add little (use rgba32f, or stochastic "
+            f"rounding for rgba8)"
+        )
+        warnings.warn(message, stacklevel=2)
+        notes.append(message)
 
     zeros2 = np.zeros((n, 2))
     ndc = zeros2
@@ -271,22 +308,59 @@ def make_plan(pipeline: Pipeline, scene: PreparedScene, frames: int | None = Non
             ssao_samples[..., 0] += np.random.default_rng(ssao.kernel.seed).uniform(0, 2 * np.pi)
 
     has_shadows = isinstance(shadows, SoftShadows)
-    light_view_proj = _light_matrices(light_dir, scene) if has_shadows else np.tile(np.eye(4), (n, 1, 1))
+    light_view_proj = (
+        _light_matrices(light_dir, scene) if has_shadows else np.tile(np.eye(4), (n, 1, 1))
+    )
 
     passes: list[Pass] = []
     if has_shadows:
-        passes.append(Pass("shadow", ("light",), (), ("shadow_map",),
-                           "depth from the light of this frame (orthographic)"))
-    passes.append(Pass("geometry", ("ndc_offset", "coc"), (), ("albedo", "normal", "position", "depth"),
-                       "rasterize with the frame's NDC and lens offsets into the G-buffer"))
+        passes.append(
+            Pass(
+                "shadow",
+                ("light",),
+                (),
+                ("shadow_map",),
+                "depth from the light of this frame (orthographic)",
+            )
+        )
+    passes.append(
+        Pass(
+            "geometry",
+            ("ndc_offset", "coc"),
+            (),
+            ("albedo", "normal", "position", "depth"),
+            "rasterize with the frame's NDC and lens offsets into the G-buffer",
+        )
+    )
     if isinstance(ssao, SSAO):
-        passes.append(Pass("ssao", ("ssao",), ("geometry",), ("ao",),
-                           "ambient obscurance with the frame's spiral slice"))
+        passes.append(
+            Pass(
+                "ssao",
+                ("ssao",),
+                ("geometry",),
+                ("ao",),
+                "ambient obscurance with the frame's spiral slice",
+            )
+        )
     shade_reads = tuple(p.name for p in passes)
-    passes.append(Pass("shade", ("light",), shade_reads, ("frame",),
-                       "albedo * (ambient * ao + intensity * max(n.l, 0) * shadow)"))
-    passes.append(Pass("accumulate", (), ("shade",), ("accumulated",),
-                       f"acc += (frame - acc) / (i + 1) in {pipeline.accumulation.format}"))
+    passes.append(
+        Pass(
+            "shade",
+            ("light",),
+            shade_reads,
+            ("frame",),
+            "albedo * (ambient * ao + intensity * max(n.l, 0) * shadow)",
+        )
+    )
+    passes.append(
+        Pass(
+            "accumulate",
+            (),
+            ("shade",),
+            ("accumulated",),
+            f"acc += (frame - acc) / (i + 1) in {pipeline.accumulation.format}",
+        )
+    )
 
     radius = max(0.5 * float(np.linalg.norm(scene.bounds[1] - scene.bounds[0])), 1e-6)
     return Plan(

@@ -14,7 +14,7 @@ from collections.abc import Iterable
 import numpy as np
 
 from .backends import Backend, create
-from .loader import load
+from .loader import load, validate
 from .plan import Plan, make_plan
 from .prepare import PreparedScene, prepare_scene
 from .schemas import Pipeline
@@ -35,12 +35,14 @@ def with_overrides(
     pipeline: Pipeline, frames: int | None = None, size: tuple[int, int] | None = None
 ) -> Pipeline:
     """The pipeline with frames and/or output size replaced (validated again)."""
+    if frames is None and size is None:
+        return pipeline
     data = pipeline.model_dump()
     if frames is not None:
         data["frames"] = frames
     if size is not None:
         data["output"]["size"] = list(size)
-    return Pipeline.model_validate(data)
+    return validate(data, "overrides")
 
 
 def _structure(plan: Plan) -> tuple:
@@ -123,7 +125,9 @@ class Renderer:
         """Read back a buffer (float32, top row first); the multi-frame so far by default."""
         return self.backend.read(what)  # type: ignore[arg-type]
 
-    def invalidate(self, what: Iterable[str], pipeline: Pipeline | dict | str | None = None) -> None:
+    def invalidate(
+        self, what: Iterable[str], pipeline: Pipeline | dict | str | None = None
+    ) -> None:
         """Restart at frame 0 after a change; only the affected passes re-run in the new frame 0.
 
         what names the changes ("camera", "light", "scene", an effect type, "accumulation");
@@ -135,8 +139,9 @@ class Renderer:
             self.pipeline = load(pipeline)
         unknown = what - set(PASS_DEPENDS_ON) - {"scene"}
         if unknown:
-            raise ValueError(f"unknown change(s) {sorted(unknown)}; known: scene, "
-                             + ", ".join(PASS_DEPENDS_ON))
+            raise ValueError(
+                f"unknown change(s) {sorted(unknown)}; known: scene, " + ", ".join(PASS_DEPENDS_ON)
+            )
         old = self.plan
         if "scene" in what:
             self.scene = prepare_scene(self.pipeline.scene)
@@ -153,9 +158,13 @@ class Renderer:
         run: set[str] = set()
         for p in self.plan.passes:
             # a pass with varying inputs holds frame n-1's result, not frame 0's: re-run it too
-            if (p.name in touched or old.varying.intersection(p.inputs)
-                    or self.plan.varying.intersection(p.inputs) or run.intersection(p.reads)
-                    or p.name == "accumulate"):
+            if (
+                p.name in touched
+                or old.varying.intersection(p.inputs)
+                or self.plan.varying.intersection(p.inputs)
+                or run.intersection(p.reads)
+                or p.name == "accumulate"
+            ):
                 run.add(p.name)
         self._pending = frozenset(run)
 

@@ -30,3 +30,10 @@ __all__ = [
     "SpiralKernel",
     "srgb_to_linear",
 ]
+
+
+def json_schema_text() -> str:
+    """The pipeline's JSON Schema as stable, indented text (what `mfpipe schema` prints)."""
+    import json
+
+    return json.dumps(Pipeline.model_json_schema(), indent=2, sort_keys=True) + "\n"

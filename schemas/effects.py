@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Annotated, Literal, Union
+from typing import Annotated, Literal
 
 from pydantic import Field
 
@@ -51,7 +51,9 @@ class SSAO(Strict):
     )
     intensity: float = Field(1.0, ge=0.0, description="Strength of the obscurance (dimensionless).")
     bias: float = Field(
-        0.01, ge=0.0, description="Offset along the normal that ignores self-occlusion, world units."
+        0.01,
+        ge=0.0,
+        description="Offset along the normal that ignores self-occlusion, world units.",
     )
     samples_per_frame: int = Field(
         8, ge=1, le=256, description="Spiral samples m taken in each frame (count)."
@@ -80,7 +82,7 @@ class SoftShadows(Strict):
 
 
 Effect = Annotated[
-    Union[AntiAliasing, DepthOfField, SSAO, SoftShadows],
+    AntiAliasing | DepthOfField | SSAO | SoftShadows,
     Field(discriminator="type"),
 ]
 """One entry of the effect stack."""

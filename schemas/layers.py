@@ -2,9 +2,9 @@
 
 from __future__ import annotations
 
-from typing import Annotated, Literal, Union
+from typing import Annotated, Literal
 
-from pydantic import Field, model_validator
+from pydantic import Discriminator, Field, Tag, model_validator
 
 from .common import Colour, InputFile, Strict, Vec3
 
@@ -54,7 +54,10 @@ class BoxesLayer(Strict):
     """Boxes given inline, as a list of records or as columns."""
 
     type: Literal["boxes"] = "boxes"
-    boxes: list[Box] | BoxColumns = Field(description="The boxes: records or columns.")
+    boxes: Annotated[
+        Annotated[list[Box], Tag("list[Box]")] | Annotated[BoxColumns, Tag("BoxColumns")],
+        Discriminator(lambda v: "list[Box]" if isinstance(v, list) else "BoxColumns"),
+    ] = Field(description="The boxes: a list of records, or columns of equal length.")
 
     @model_validator(mode="after")
     def _not_empty(self) -> BoxesLayer:
@@ -75,5 +78,5 @@ class MeshLayer(Strict):
     up_axis: Literal["z", "y"] = Field("z", description="Which file axis is up (y for many OBJ).")
 
 
-Layer = Annotated[Union[BoxesLayer, MeshLayer], Field(discriminator="type")]
+Layer = Annotated[BoxesLayer | MeshLayer, Field(discriminator="type")]
 """One geometry source; more `type`s (treemap, voronoi, extrude, generated) plug in here."""

@@ -1,4 +1,4 @@
-"""The top-level pipeline: scene, effects, frame count, accumulation, output, backends, agreement."""
+"""The top-level pipeline: scene, effects, frames, accumulation, output, backends, agreement."""
 
 from __future__ import annotations
 

@@ -1,0 +1,225 @@
+"""The `mfpipe` command line: validate, schema, plan, backends, render, compare, accuracy."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import signal
+import sys
+import time
+from collections.abc import Callable, Sequence
+from pathlib import Path
+
+from . import backends as registry
+from .errors import MfpipeError
+from .loader import load
+from .schemas import Pipeline
+
+
+def _size(text: str) -> tuple[int, int]:
+    """'1280x720' -> (1280, 720)."""
+    try:
+        width, height = (int(part) for part in text.lower().split("x"))
+    except ValueError:
+        message = f"size {text!r} is not WIDTHxHEIGHT, e.g. 1280x720"
+        raise argparse.ArgumentTypeError(message) from None
+    if width < 1 or height < 1:
+        raise argparse.ArgumentTypeError(f"size {text!r} must be positive")
+    return width, height
+
+
+def _frame_list(text: str) -> list[int]:
+    """'1,4,16' -> [1, 4, 16] (positive, sorted, unique)."""
+    try:
+        values = sorted({int(part) for part in text.split(",") if part.strip()})
+    except ValueError:
+        message = f"{text!r} is not a comma-separated list of integers"
+        raise argparse.ArgumentTypeError(message) from None
+    if not values or values[0] < 1:
+        raise argparse.ArgumentTypeError(f"{text!r}: frame counts must be >= 1")
+    return values
+
+
+def _pipeline(path: str | None) -> Pipeline:
+    """The pipeline in path, or the built-in default pipeline when path is None."""
+    if path is None:
+        from .default import default_pipeline
+
+        return default_pipeline()
+    return load(path)
+
+
+def cmd_validate(args: argparse.Namespace) -> int:
+    """Validate each pipeline file; print every error as path.to.field: message."""
+    failed = 0
+    for path in args.pipelines:
+        try:
+            load(path)
+            print(f"{path}: ok")
+        except MfpipeError as exc:
+            print(exc, file=sys.stderr)
+            failed += 1
+    return 1 if failed else 0
+
+
+def cmd_schema(args: argparse.Namespace) -> int:
+    """Print the pipeline's JSON Schema."""
+    from .schemas import json_schema_text
+
+    print(json_schema_text(), end="")
+    return 0
+
+
+def cmd_plan(args: argparse.Namespace) -> int:
+    """Print the passes, their per-frame inputs and the frame count n."""
+    from .plan import make_plan
+    from .prepare import prepare_scene
+    from .scheduler import with_overrides
+
+    pipeline = with_overrides(_pipeline(args.pipeline), args.frames, args.size)
+    plan = make_plan(pipeline, prepare_scene(pipeline.scene))
+    summary = plan.describe()
+    if args.json:
+        print(json.dumps(summary, indent=2))
+        return 0
+    width, height = summary["size"]
+    print(
+        f"{width}x{height}, n = {summary['frames']} frames, accumulation "
+        f"{summary['accumulation']['format']} ({summary['accumulation']['rounding']})"
+    )
+    print(f"varies per frame: {', '.join(summary['varying']) or 'nothing'}")
+    for p in summary["passes"]:
+        inputs = ", ".join(p["inputs"]) or "-"
+        print(f"  {p['name']:<11} {p['runs']:<13} per-frame inputs: {inputs:<16} {p['doc']}")
+    for note in summary["notes"]:
+        print(f"note: {note}")
+    return 0
+
+
+def cmd_backends(args: argparse.Namespace) -> int:
+    """List every registered backend: available or not, and why."""
+    for state in registry.status(args.backends.split(",") if args.backends else None):
+        print(f"{state.name:<12} {'yes' if state.available else 'no ':<4} {state.reason}")
+    return 0
+
+
+class Terminated(Exception):
+    """SIGTERM, turned into an exception so the frames so far can be saved."""
+
+
+def _raise_terminated(signum: int, frame: object) -> None:
+    raise Terminated
+
+
+def cmd_render(args: argparse.Namespace) -> int:
+    """Render a pipeline (default: the built-in one) and write the multi-frame image."""
+    from .render_file import render_to_file
+
+    pipeline = _pipeline(args.pipeline)
+    previous = signal.signal(signal.SIGTERM, _raise_terminated)
+    try:
+        return render_to_file(
+            pipeline,
+            output=Path(args.output) if args.output else None,
+            backend=args.backend,
+            frames=args.frames,
+            size=args.size,
+            save_frames=args.save_frames or [],
+            quiet=args.quiet,
+            interrupted=(KeyboardInterrupt, Terminated),
+        )
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+def cmd_compare(args: argparse.Namespace) -> int:
+    """Render on several backends and report how closely they agree."""
+    from .compare import compare
+
+    pipeline = _pipeline(args.pipeline)
+    names = args.backends.split(",") if args.backends else pipeline.backends
+    result = compare(pipeline, names, frames=args.frames, size=args.size)
+    print(result.table())
+    if args.out:
+        result.write(Path(args.out))
+        print(f"wrote {args.out}")
+    return 0 if result.passed else 1
+
+
+def cmd_accuracy(args: argparse.Namespace) -> int:
+    """Error against a reference per frame count and time (not part of this release yet)."""
+    print("mfpipe accuracy: not available in this version yet", file=sys.stderr)
+    return 2
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser with every subcommand."""
+    parser = argparse.ArgumentParser(prog="mfpipe", description=__doc__)
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+
+    def add(
+        name: str, func: Callable[[argparse.Namespace], int], text: str
+    ) -> argparse.ArgumentParser:
+        p = sub.add_parser(name, help=text, description=text)
+        p.set_defaults(func=func)
+        return p
+
+    p = add("validate", cmd_validate, "check pipeline files; every error as path.to.field: message")
+    p.add_argument("pipelines", nargs="+", metavar="PIPELINE")
+    add("schema", cmd_schema, "print the pipeline JSON Schema")
+    p = add("plan", cmd_plan, "print the passes, their per-frame inputs and n")
+    p.add_argument("pipeline", nargs="?", metavar="PIPELINE")
+    p.add_argument("--json", action="store_true", help="machine-readable output")
+    p.add_argument("--frames", type=int, help="override the frame count n")
+    p.add_argument("--size", type=_size, help="override the output size, WxH")
+    p = add("backends", cmd_backends, "list backends: available yes/no and why")
+    p.add_argument("--backends", help="only these, comma-separated (e.g. warp:cuda)")
+    p = add("render", cmd_render, "render a pipeline (default: the built-in city) to an image")
+    p.add_argument("pipeline", nargs="?", metavar="PIPELINE")
+    p.add_argument("-o", "--output", help="image file: .png, .tif or .exr")
+    p.add_argument("--backend", help="backend name, e.g. moderngl, warp, warp:cuda")
+    p.add_argument("--frames", type=int, help="override the frame count n")
+    p.add_argument("--size", type=_size, help="override the output size, WxH")
+    p.add_argument(
+        "--save-frames",
+        type=_frame_list,
+        metavar="1,4,16,64",
+        help="also write these progressive stages and a side-by-side strip",
+    )
+    p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    p = add("compare", cmd_compare, "render on several backends and compare the results")
+    p.add_argument("pipeline", nargs="?", metavar="PIPELINE")
+    p.add_argument("--backends", help="comma-separated, default: the pipeline's list")
+    p.add_argument("--out", help="folder for the JSON report and difference heat maps")
+    p.add_argument("--frames", type=int, help="override the frame count n")
+    p.add_argument("--size", type=_size, help="override the output size, WxH")
+    p = add("accuracy", cmd_accuracy, "error against a reference per frame count and time")
+    p.add_argument("pipeline", nargs="?", metavar="PIPELINE")
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the console script; errors of the user's making never show a traceback."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if not hasattr(args, "func"):
+        parser.print_help()
+        return 2
+    if getattr(args, "frames", None) is not None and args.frames < 1:
+        parser.error(f"--frames must be >= 1, got {args.frames}")
+    started = time.perf_counter()
+    try:
+        code = args.func(args)
+    except MfpipeError as exc:
+        print(f"mfpipe {args.command}: {exc}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print(f"mfpipe {args.command}: interrupted", file=sys.stderr)
+        return 130
+    if args.command == "render" and code == 0 and not getattr(args, "quiet", False):
+        print(f"done in {time.perf_counter() - started:.1f} s", file=sys.stderr)
+    return code
+
+
+if __name__ == "__main__":
+    sys.exit(main())
