@@ -1,0 +1,93 @@
+"""The command line: exit codes, messages without tracebacks, machine-readable plan."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+import yaml
+
+from mfpipe.cli import main
+from mfpipe.schemas import json_schema_text
+
+from .conftest import boxes_pipeline
+
+BOX = {"x": 0, "y": 0, "width": 1, "depth": 1, "height": 1}
+
+
+def write(path: Path, data: dict) -> Path:
+    path.write_text(yaml.safe_dump(data))
+    return path
+
+
+def test_validate_ok_and_bad(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """validate: 0 for a good file; 1 and one `path: message` line per error for a bad one."""
+    good = write(tmp_path / "good.yaml", boxes_pipeline([BOX]))
+    bad = write(tmp_path / "bad.yaml", boxes_pipeline([{**BOX, "width": -1}], frames=0))
+    assert main(["validate", str(good)]) == 0
+    assert main(["validate", str(bad)]) == 1
+    err = capsys.readouterr().err
+    assert "scene.layers.0.boxes.0.width: Input should be greater than or equal to 0" in err
+    assert "frames: Input should be greater than or equal to 1" in err
+    assert "Traceback" not in err
+
+
+def test_schema_prints_the_json_schema(capsys: pytest.CaptureFixture[str]) -> None:
+    """schema: the same text as the committed schema file's source."""
+    assert main(["schema"]) == 0
+    assert capsys.readouterr().out == json_schema_text()
+
+
+def test_plan_json_lists_passes_and_frames(tmp_path: Path, capsys) -> None:
+    """plan --json: passes with their per-frame inputs and n, machine-readable."""
+    path = write(tmp_path / "p.yaml", boxes_pipeline([BOX], effects=[{"type": "ssao"}], frames=8))
+    assert main(["plan", str(path), "--json"]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert summary["frames"] == 8
+    assert [p["name"] for p in summary["passes"]] == ["geometry", "ssao", "shade", "accumulate"]
+
+
+def test_plan_text_names_each_pass(tmp_path: Path, capsys) -> None:
+    """plan: one line per pass, saying when it runs."""
+    path = write(tmp_path / "p.yaml", boxes_pipeline([BOX], effects=[{"type": "ssao"}], frames=8))
+    assert main(["plan", str(path)]) == 0
+    out = capsys.readouterr().out
+    assert "geometry    frame 0 only" in out and "ssao        every frame" in out
+
+
+def test_backends_lists_every_backend_with_a_state(capsys: pytest.CaptureFixture[str]) -> None:
+    """backends: each registered backend on a line with yes/no and a reason."""
+    assert main(["backends"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert {line.split()[0] for line in lines} >= {"moderngl", "warp"}
+    assert all(line.split()[1] in ("yes", "no") for line in lines)
+
+
+def test_unknown_backend_is_reported(capsys: pytest.CaptureFixture[str]) -> None:
+    """A backend name nobody registered is listed as unavailable with the registered names."""
+    assert main(["backends", "--backends", "vulkan"]) == 0
+    assert "not registered" in capsys.readouterr().out
+
+
+def test_bad_size_argument_is_a_usage_error(capsys: pytest.CaptureFixture[str]) -> None:
+    """--size that is not WxH: argparse usage error (exit 2), no traceback."""
+    with pytest.raises(SystemExit) as info:
+        main(["plan", "--size", "wide"])
+    assert info.value.code == 2
+    assert "not WIDTHxHEIGHT" in capsys.readouterr().err
+
+
+def test_missing_pipeline_file_exits_1(tmp_path: Path, capsys) -> None:
+    """A pipeline path that does not exist: exit 1 and a one-line reason."""
+    assert main(["plan", str(tmp_path / "nope.yaml")]) == 1
+    assert "cannot be read" in capsys.readouterr().err
+
+
+def test_render_into_missing_folder_fails_before_rendering(tmp_path: Path, capsys) -> None:
+    """The output folder is checked first: exit 1, nothing rendered, nothing written."""
+    path = write(tmp_path / "p.yaml", boxes_pipeline([BOX]))
+    target = tmp_path / "no" / "such" / "dir" / "out.png"
+    assert main(["render", str(path), "-o", str(target), "-q"]) == 1
+    assert "does not exist" in capsys.readouterr().err
+    assert not target.parent.exists()
