@@ -117,6 +117,12 @@ class Renderer:
             rendered += 1
         return rendered
 
+    def restart(self) -> None:
+        """Start the multi-frame again from frame 0 with nothing changed (all passes re-run)."""
+        self.frame = 0
+        self.frame_times = []
+        self._pending = None
+
     def run(self) -> None:
         """Render the remaining frames of the multi-frame."""
         self.step(self.plan.frames - self.frame)

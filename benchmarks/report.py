@@ -1,0 +1,79 @@
+"""Turn a pytest-benchmark JSON file into markdown tables with the ratios that matter.
+
+Usage: ``python benchmarks/report.py .benchmarks/.../0001_run.json > table.md``. Ratios are taken
+within the one run (warp / moderngl, all effects / no effects), never across runs.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from collections import defaultdict
+from pathlib import Path
+
+
+def _cases(data: dict) -> dict[tuple, float]:
+    """(measure, scene, size, effects, backend) -> median seconds."""
+    out = {}
+    for bench in data["benchmarks"]:
+        p = bench["params"]
+        measure = p.get("measure", "setup")
+        key = (measure, p["scene"], p["size"], p.get("effects", "all"), p["backend"])
+        out[key] = bench["stats"]["median"]
+    return out
+
+
+def _ms(seconds: float | None) -> str:
+    return "-" if seconds is None else f"{1000 * seconds:.1f}"
+
+
+def _ratio(a: float | None, b: float | None) -> str:
+    return "-" if a is None or b is None or b == 0 else f"{a / b:.2f}"
+
+
+def markdown(data: dict) -> str:
+    """Tables per measure: one row per scene, size and effect stack; backends side by side."""
+    cases = _cases(data)
+    backends = sorted({k[4] for k in cases})
+    rows = defaultdict(dict)
+    for (measure, scene, size, effects, backend), seconds in cases.items():
+        rows[(measure, scene, size, effects)][backend] = seconds
+    order = {"small": 0, "medium": 1, "large": 2}
+    lines = []
+    for measure in ("IF", "MF32", "setup"):
+        keys = sorted(
+            (k for k in rows if k[0] == measure), key=lambda k: (order.get(k[1], 9), k[2], k[3])
+        )
+        if not keys:
+            continue
+        head = " | ".join(f"{b} ms" for b in backends)
+        lines += [
+            f"\n### {measure}\n",
+            f"| scene | size | effects | {head} | warp/moderngl | all/none ({backends[0]}) |",
+            "|" + "---|" * (len(backends) + 5),
+        ]
+        for key in keys:
+            per = rows[key]
+            none = rows.get((measure, key[1], key[2], "none"), {}).get(backends[0])
+            all_over_none = _ratio(per.get(backends[0]), none) if key[3] == "all" else ""
+            cells = " | ".join(_ms(per.get(b)) for b in backends)
+            lines.append(
+                f"| {key[1]} | {key[2]} | {key[3]} | {cells} | "
+                f"{_ratio(per.get('warp'), per.get('moderngl'))} | {all_over_none} |"
+            )
+    machine = data.get("machine_info", {})
+    cpu = machine.get("cpu", {}).get("brand_raw", machine.get("processor", "?"))
+    return f"Machine: {cpu}, {machine.get('system', '')} (CPU only)\n" + "\n".join(lines) + "\n"
+
+
+def main(argv: list[str]) -> int:
+    """Print the tables of the given benchmark JSON."""
+    if len(argv) != 1:
+        print(__doc__, file=sys.stderr)
+        return 2
+    print(markdown(json.loads(Path(argv[0]).read_text())))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))

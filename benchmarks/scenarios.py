@@ -1,0 +1,30 @@
+"""The benchmark pipelines: the paper's scenes x effect stacks x resolutions."""
+
+from __future__ import annotations
+
+from .conftest import SCENES
+
+EFFECTS = {
+    "antialiasing": {"type": "antialiasing"},
+    "depth_of_field": {"type": "depth_of_field", "coc": 0.01},
+    "ssao": {"type": "ssao", "samples_per_frame": 8},
+    "soft_shadows": {"type": "soft_shadows", "map_size": 2048},
+}
+
+
+def pipeline(scene: str, effects: str, size: str, frames: int) -> dict:
+    """The pipeline of one benchmark case."""
+    width, height = (int(v) for v in size.split("x"))
+    stack = (
+        list(EFFECTS.values())
+        if effects == "all"
+        else [EFFECTS[effects]]
+        if effects in EFFECTS
+        else []
+    )
+    return {
+        "scene": {"layers": [{"type": "generated", "count": SCENES[scene], "seed": 1}]},
+        "effects": stack,
+        "frames": frames,
+        "output": {"size": [width, height]},
+    }
