@@ -147,9 +147,30 @@ def cmd_compare(args: argparse.Namespace) -> int:
 
 
 def cmd_accuracy(args: argparse.Namespace) -> int:
-    """Error against a reference per frame count and time (not part of this release yet)."""
-    print("mfpipe accuracy: not available in this version yet", file=sys.stderr)
-    return 2
+    """Error against references after each frame count, and the time it took, per option."""
+    from .accuracy import SWEEPS, accuracy, write_report
+    from .scheduler import with_overrides
+
+    pipeline = with_overrides(_pipeline(args.pipeline), None, args.size)
+    sweeps = tuple(args.sweeps.split(",")) if args.sweeps else SWEEPS
+    unknown = set(sweeps) - set(SWEEPS)
+    if unknown:
+        print(f"unknown sweep(s) {sorted(unknown)}; known: {', '.join(SWEEPS)}", file=sys.stderr)
+        return 2
+    report = accuracy(
+        pipeline,
+        backends=args.backends.split(",") if args.backends else None,
+        frames=tuple(args.frames or (1, 2, 4, 8, 16, 32, 64, 128, 256)),
+        sweeps=sweeps,
+        reference_frames=args.reference_frames,
+        use_cache=not args.no_cache,
+        progress=None if args.quiet else lambda text: print(text, file=sys.stderr),
+    )
+    print(report.table())
+    if args.out:
+        for path in write_report(report, Path(args.out)):
+            print(f"wrote {path}", file=sys.stderr)
+    return 0
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -195,6 +216,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--size", type=_size, help="override the output size, WxH")
     p = add("accuracy", cmd_accuracy, "error against a reference per frame count and time")
     p.add_argument("pipeline", nargs="?", metavar="PIPELINE")
+    p.add_argument("--backends", help="comma-separated, default: the pipeline's list")
+    p.add_argument("--frames", type=_frame_list, help="frame counts, default 1,2,4,...,256")
+    p.add_argument("--size", type=_size, help="override the output size, WxH")
+    p.add_argument("--sweeps", help="kernel,format,ssao_samples,shadow_map (default: all)")
+    p.add_argument("--reference-frames", type=int, default=1024, help="frames of the reference")
+    p.add_argument("--no-cache", action="store_true", help="recompute references")
+    p.add_argument("--out", help="folder for rows.csv, report.json and the plots")
+    p.add_argument("-q", "--quiet", action="store_true", help="no progress lines")
     return parser
 
 
@@ -205,7 +234,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     if not hasattr(args, "func"):
         parser.print_help()
         return 2
-    if getattr(args, "frames", None) is not None and args.frames < 1:
+    if isinstance(getattr(args, "frames", None), int) and args.frames < 1:
         parser.error(f"--frames must be >= 1, got {args.frames}")
     started = time.perf_counter()
     try:
