@@ -239,16 +239,10 @@ def write_report(report: Report, folder: Path) -> list[Path]:
         with atomic_path(folder / name) as tmp:
             tmp.write_text(text)
         written.append(folder / name)
-    groups = dict.fromkeys(
-        (r["backend"], r["stack"], r["sweep"], r["reference"]) for r in rows if r["sweep"] != "base"
-    )
-    for backend, stack, sweep, ref in groups:
-        mine = [
-            r
-            for r in rows
-            if (r["backend"], r["stack"], r["reference"]) == (backend, stack, ref)
-            and r["sweep"] in (sweep, "base")
-        ]
+    groups = dict.fromkeys((r["backend"], r["stack"], r["sweep"], r["reference"]) for r in rows)
+    for group in groups:
+        mine = [r for r in rows if (r["backend"], r["stack"], r["sweep"], r["reference"]) == group]
+        backend, stack, sweep, ref = group
         path = folder / f"{backend}-{stack}-{sweep}-{ref}.png"
         written.append(
             plot_sweep(mine, f"{backend}: {stack}, {sweep} (vs {ref})", path, report.target_psnr)
