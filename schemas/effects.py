@@ -49,7 +49,7 @@ class SSAO(Strict):
     radius: float = Field(
         1.0, gt=0.0, description="World-space radius of the obscurance hemisphere, world units."
     )
-    intensity: float = Field(1.0, ge=0.0, description="Strength of the obscurance (dimensionless).")
+    intensity: float = Field(2.0, ge=0.0, description="Strength of the obscurance (dimensionless).")
     bias: float = Field(
         0.01,
         ge=0.0,

@@ -72,8 +72,8 @@ class Light(Strict):
     angular_radius: float = Field(
         2.0, ge=0.0, le=45.0, description="Angular radius of the light's disc, degrees (0: hard)."
     )
-    intensity: float = Field(0.8, ge=0.0, description="Sun irradiance factor (dimensionless).")
-    ambient: float = Field(0.35, ge=0.0, description="Ambient term, scaled by AO (dimensionless).")
+    intensity: float = Field(0.7, ge=0.0, description="Sun irradiance factor (dimensionless).")
+    ambient: float = Field(0.5, ge=0.0, description="Ambient term, scaled by AO (dimensionless).")
 
     @field_validator("direction")
     @classmethod
