@@ -16,7 +16,7 @@ import numpy as np
 from . import conventions as cv
 from .kernels import disc_kernel, spiral_kernel, square_kernel
 from .prepare import PreparedScene
-from .schemas import SSAO, AntiAliasing, DepthOfField, Pipeline, SoftShadows
+from .schemas import SSAO, AntiAliasing, Camera, DepthOfField, Pipeline, SoftShadows
 
 PER_FRAME_INPUTS = ("ndc_offset", "coc", "light", "ssao")
 """Names of the per-frame sample streams (see FrameSamples)."""
@@ -170,6 +170,51 @@ class Plan:
         }
 
 
+FRAME_FILL = 0.9
+"""Auto framing: the data's bounding box fills this share of the image's half-extent."""
+
+
+def _fit_view(
+    target: np.ndarray,
+    direction: np.ndarray,
+    lo: np.ndarray,
+    hi: np.ndarray,
+    cam: Camera,
+    aspect: float,
+    radius: float,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Eye and target looking along -direction that centre the data's box and fill the view.
+
+    Bisects the eye distance at which all 8 corners fit FRAME_FILL of the image, then slides
+    the target in the view plane to centre the corners' projection; three rounds suffice.
+    """
+    corners = np.array(
+        [[x, y, z, 1.0] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])]
+    )
+    proj = cv.perspective(cam.fov, aspect, 1e-3 * radius, 1e3 * radius)
+    up = np.asarray(cam.up, np.float64)
+    tan_half = math.tan(math.radians(cam.fov) / 2)
+    half_fov = min(math.atan(tan_half), math.atan(tan_half * aspect))
+
+    def ndc(eye: np.ndarray, aim: np.ndarray) -> np.ndarray | None:
+        clip = corners @ (proj @ cv.look_at(eye, aim, up)).T
+        return None if np.any(clip[:, 3] <= 0) else clip[:, :2] / clip[:, 3:]
+
+    for _ in range(3):
+        near, far = 0.0, 1.05 * radius / math.sin(half_fov) / FRAME_FILL  # the sphere fits
+        for _ in range(40):
+            middle = (near + far) / 2
+            points = ndc(target + middle * direction, target)
+            fits = points is not None and np.all(np.abs(points) <= FRAME_FILL)
+            near, far = (near, middle) if fits else (middle, far)
+        view = cv.look_at(target + far * direction, target, up)
+        points = ndc(target + far * direction, target)
+        centre = (points.min(axis=0) + points.max(axis=0)) / 2
+        shift = centre * far * tan_half * np.array([aspect, 1.0])
+        target = target + shift[0] * view[0, :3] + shift[1] * view[1, :3]
+    return target + far * direction, target
+
+
 def _camera(pipeline: Pipeline, scene: PreparedScene) -> CameraSetup:
     """Resolve auto framing and clip planes; all in the scene's local (re-centred) frame."""
     cam = pipeline.scene.camera
@@ -179,14 +224,12 @@ def _camera(pipeline: Pipeline, scene: PreparedScene) -> CameraSetup:
     radius = max(0.5 * float(np.linalg.norm(hi - lo)), 1e-6)
     target = (lo + hi) / 2 if cam.target == "auto" else np.asarray(cam.target) - scene.origin
     if cam.eye == "auto":
-        half_fov = math.radians(cam.fov) / 2
-        half_fov = min(half_fov, math.atan(math.tan(half_fov) * aspect))
-        distance = 1.05 * radius / math.sin(half_fov)
         az, el = math.radians(cam.azimuth), math.radians(cam.elevation)
         direction = np.array(
             [math.cos(el) * math.cos(az), math.cos(el) * math.sin(az), math.sin(el)]
         )
-        eye = target + distance * direction
+        eye, fitted = _fit_view(target, direction, lo, hi, cam, aspect, radius)
+        target = fitted if cam.target == "auto" else target
     else:
         eye = np.asarray(cam.eye, np.float64) - scene.origin
     if np.allclose(eye, target):

@@ -1,0 +1,30 @@
+# The built-in pipeline of `mfpipe render` with no arguments: a treemap-like city of 300 boxes
+# with all four progressive effects, lit from the south-west.
+scene:
+  layers:
+    - type: generated
+      count: 300
+      seed: 7
+      lot_size: 10
+      height_range: [2, 45]
+      colormap: viridis
+  light:
+    direction: [-0.5, -0.8, 1.0]
+    angular_radius: 3
+  camera:
+    fov: 30
+    elevation: 38
+effects:
+  - type: antialiasing
+  - type: depth_of_field
+    coc: 0.006
+  - type: ssao
+    radius: 6
+    samples_per_frame: 8
+  - type: soft_shadows
+    map_size: 2048
+    bias: 0.15
+frames: 64
+output:
+  size: [960, 540]
+  path: render.png
