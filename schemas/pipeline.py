@@ -41,6 +41,7 @@ class Output(Strict):
     ] = Field((960, 540), description="[width, height] in pixels.")
     path: OutputPath = Field(
         "render.png",
+        validate_default=True,
         description="Output file, relative to the pipeline file's folder; the extension picks "
         "the format: .png (8-bit sRGB), .exr (linear float), .tif (16-bit sRGB).",
     )

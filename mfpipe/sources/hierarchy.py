@@ -4,8 +4,9 @@ from __future__ import annotations
 
 import json
 import os
+import re
 from dataclasses import dataclass
-from fnmatch import fnmatch
+from fnmatch import translate
 from pathlib import Path
 
 import numpy as np
@@ -17,6 +18,8 @@ from .tabular import Table, from_records, read_csv
 
 DIRECTORY_FIELDS = ("path", "name", "extension", "size", "lines", "depth")
 """The fields of a directory tree's leaves (files)."""
+NO_EXTENSION = "(none)"
+"""The extension field of a file name without a suffix."""
 
 
 @dataclass(frozen=True)
@@ -66,6 +69,7 @@ def _walk_directory(source: DirectoryTree, need_lines: bool) -> Tree:
     visited = {(root.stat().st_dev, root.stat().st_ino)}
     stack: list[tuple[str, tuple[str, ...]]] = [(str(root), ())]
     follow = source.follow_symlinks
+    excluded = re.compile("|".join(translate(p) for p in source.exclude) or "(?!)").match
     while stack:
         folder, parts = stack.pop()
         try:
@@ -75,7 +79,7 @@ def _walk_directory(source: DirectoryTree, need_lines: bool) -> Tree:
             skipped["unreadable"] += 1
             continue
         for entry in entries:
-            if any(fnmatch(entry.name, pattern) for pattern in source.exclude):
+            if excluded(entry.name):
                 continue
             try:
                 if entry.is_symlink() and not follow:
@@ -94,7 +98,8 @@ def _walk_directory(source: DirectoryTree, need_lines: bool) -> Tree:
                         {
                             "path": "/".join((*parts, entry.name)),
                             "name": entry.name,
-                            "extension": Path(entry.name).suffix.lower().removeprefix("."),
+                            "extension": os.path.splitext(entry.name)[1].lower()[1:]
+                            or NO_EXTENSION,
                             "size": size,
                             "lines": lines,
                             "depth": len(parts),

@@ -65,11 +65,13 @@ def slice_and_dice(weights: np.ndarray, rect: np.ndarray, along_x: bool) -> np.n
 
 
 def _inset(rect: np.ndarray, amount: float) -> np.ndarray:
-    """The rectangle shrunk by amount on every side (never below zero size)."""
+    """The rectangle shrunk by amount on every side, by at most a quarter of its width/depth.
+
+    A cell smaller than the padding thus keeps half its size instead of vanishing.
+    """
     x0, y0, x1, y1 = rect
-    cx, cy = (x0 + x1) / 2, (y0 + y1) / 2
-    return np.array([min(x0 + amount, cx), min(y0 + amount, cy),
-                     max(x1 - amount, cx), max(y1 - amount, cy)])  # fmt: skip
+    dx, dy = min(amount, (x1 - x0) / 4), min(amount, (y1 - y0) / 4)
+    return np.array([x0 + dx, y0 + dy, x1 - dx, y1 - dy])
 
 
 def layout_tree(
@@ -78,7 +80,7 @@ def layout_tree(
     """Drawn rectangles (M, 4) and depths (M,) of all nodes; weights (M,) already summed up.
 
     Each node's cell is inset by padding / 2 and its children are laid out inside that inset by
-    padding / 2 again, so siblings and a group's border are padding apart.
+    padding / 2 again, so siblings and a group's border are padding apart (less in small cells).
     """
     count = len(tree.parent)
     rects = np.full((count, 4), np.nan)

@@ -16,11 +16,16 @@ def mesh_layer(layer: MeshLayer) -> Triangles:
     try:
         mesh = trimesh.load(layer.path, force="mesh", process=False)
     except Exception as exc:  # trimesh raises many kinds for unreadable files
-        raise SceneError(f"mesh {layer.path}: cannot be read as a mesh ({exc})") from exc
+        raise SceneError(
+            f"mesh {layer.path}: cannot be read as a mesh; the file may be truncated or not in "
+            f"the format its extension names (trimesh: {type(exc).__name__}: {exc})"
+        ) from exc
     faces = np.asarray(getattr(mesh, "faces", np.empty((0, 3))), dtype=np.int64)
     vertices = np.asarray(getattr(mesh, "vertices", np.empty((0, 3))), dtype=np.float64)
     if faces.size == 0 or vertices.size == 0:
-        raise SceneError(f"mesh {layer.path}: the file holds no triangles")
+        raise SceneError(
+            f"mesh {layer.path}: the file holds no triangles (truncated, or not a mesh)"
+        )
     if not np.isfinite(vertices).all():
         raise SceneError(f"mesh {layer.path}: vertices contain NaN or infinity")
     if faces.min() < 0 or faces.max() >= len(vertices):

@@ -1,0 +1,66 @@
+"""Treemap layers: leaves as boxes on thin plinths, one plinth per group and nesting level."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..errors import SceneError
+from ..schemas import srgb_to_linear
+from ..schemas.layers import TreemapLayer
+from .boxes import box_triangles
+from .hierarchy import read_tree
+from .layout import layout_tree, summed
+from .mapping import colors, fields_used, heights
+from .notes import note
+from .tabular import Table
+from .triangles import Triangles
+
+
+def _leaf_areas(layer: TreemapLayer, table: Table) -> np.ndarray:
+    """(L,) relative leaf areas; missing ones are 0 (not drawn, noted), negative ones an error."""
+    if layer.area is None:
+        return np.ones(table.rows)
+    areas = table.numbers(layer.area)
+    negative = np.flatnonzero(areas < 0.0)
+    if len(negative):
+        where = table.row_name(int(negative[0]))
+        raise SceneError(f"{table.source}: area field {layer.area!r} is negative at {where}")
+    return np.nan_to_num(areas, nan=0.0)
+
+
+def treemap_layer(layer: TreemapLayer) -> Triangles:
+    """The triangles of a `treemap` layer: a box per leaf with space, a plinth per group."""
+    tree = read_tree(layer.source, fields_used(layer.area, layer.height, layer.color))
+    table = tree.table
+    areas = _leaf_areas(layer, table)
+    if not (areas > 0.0).any():
+        raise SceneError(f"{table.source}: every leaf has zero or missing area {layer.area!r}")
+    x, y = layer.origin
+    rect = np.array([x, y, x + layer.size[0], y + layer.size[1]])
+    rects, depth = layout_tree(tree, summed(tree, areas), rect, layer.layout, layer.padding)
+    footprint = rects[:, 2:] - rects[:, :2]
+    drawn = ~np.isnan(rects[:, 0]) & (footprint > 0.0).all(axis=1)
+    leaf_drawn = drawn[tree.leaves]
+    if not leaf_drawn.all():
+        note(
+            f"{table.source}: {int((~leaf_drawn).sum())} of {len(areas)} leaves have zero "
+            "or missing area and are not drawn"
+        )
+    is_group = np.ones(len(tree.parent), bool)
+    is_group[tree.leaves] = False
+    groups = np.flatnonzero(is_group & drawn) if layer.level_height > 0.0 else np.empty(0, int)
+    leaves = tree.leaves[leaf_drawn]
+    leaf_z = (depth[leaves] * layer.level_height)[:, None]
+    group_z = (depth[groups] * layer.level_height)[:, None]
+    leaf_h = heights(layer.height, table)[leaf_drawn][:, None]
+    origin = np.vstack([
+        np.hstack([rects[leaves, :2], leaf_z]),
+        np.hstack([rects[groups, :2], group_z]),
+    ])  # fmt: skip
+    extent = np.vstack([
+        np.hstack([footprint[leaves], leaf_h]),
+        np.hstack([footprint[groups], np.full((len(groups), 1), layer.level_height)]),
+    ])  # fmt: skip
+    plinth = np.tile(srgb_to_linear(layer.plinth_color), (len(groups), 1))
+    box_colors = np.vstack([colors(layer.color, table)[leaf_drawn], plinth])
+    return box_triangles(origin, extent, box_colors)

@@ -1,0 +1,96 @@
+"""Voronoi layers: points with fields -> clipped Voronoi cells (scipy / Qhull) -> prisms."""
+
+from __future__ import annotations
+
+import numpy as np
+import shapely
+from scipy.spatial import Voronoi
+
+from ..errors import SceneError
+from ..schemas.layers import CsvPoints, PointSource, VoronoiLayer
+from .mapping import colors, heights
+from .notes import note
+from .prisms import prism_triangles
+from .tabular import Table, read_csv
+from .triangles import Triangles
+
+
+def _points(source: PointSource) -> tuple[np.ndarray, Table]:
+    """(N, 2) float64 points and their table; missing or repeated points are errors."""
+    if isinstance(source, CsvPoints):
+        table = read_csv(source.path)
+        xy = np.column_stack([table.numbers(source.x), table.numbers(source.y)])
+    else:
+        columns = {"x": list(source.x), "y": list(source.y)} | source.fields
+        table = Table("inline points", columns, len(source.x), lambda i: f"point {i + 1}")
+        xy = np.column_stack([source.x, source.y]).astype(np.float64)
+    if len(xy) == 0:
+        raise SceneError(f"{table.source}: there are no points")
+    gaps = np.flatnonzero(np.isnan(xy).any(axis=1))
+    if len(gaps):
+        raise SceneError(f"{table.source}: {table.row_name(int(gaps[0]))} has no x or y coordinate")
+    _, first, inverse = np.unique(xy, axis=0, return_index=True, return_inverse=True)
+    repeated = np.flatnonzero(first[inverse.ravel()] != np.arange(len(xy)))
+    if len(repeated):
+        k = int(repeated[0])
+        raise SceneError(
+            f"{table.source}: {table.row_name(k)} repeats the point of "
+            f"{table.row_name(int(first[inverse.ravel()[k]]))}; a Voronoi cell "
+            "needs distinct points"
+        )
+    return xy, table
+
+
+def _boundary(layer: VoronoiLayer, xy: np.ndarray) -> shapely.Geometry:
+    """The clip region: the given polygon (repaired if invalid), or the grown bounding box."""
+    if layer.boundary is not None:
+        polygon = shapely.Polygon(layer.boundary)
+        if not polygon.is_valid:
+            polygon = shapely.make_valid(polygon, method="structure", keep_collapsed=False)
+            note("voronoi boundary: the polygon was invalid and was repaired with make_valid")
+        if polygon.area <= 0.0:
+            raise SceneError("voronoi boundary: the polygon has no area")
+        return polygon
+    low, high = xy.min(axis=0), xy.max(axis=0)
+    grow = layer.margin * max(float((high - low).max()), 1.0 if len(xy) == 1 else 0.0)
+    return shapely.box(*(low - grow), *(high + grow))
+
+
+def _cells(xy: np.ndarray, boundary: shapely.Geometry) -> np.ndarray:
+    """(N,) Voronoi cells as polygons: Qhull with four far points so every cell is bounded."""
+    low, high = np.array(shapely.bounds(boundary)).reshape(2, 2)
+    low, high = np.minimum(low, xy.min(axis=0)), np.maximum(high, xy.max(axis=0))
+    centre, reach = (low + high) / 2, 10.0 * max(float((high - low).max()), 1.0)
+    far = centre + reach * np.array([[-1.0, -1.0], [1.0, -1.0], [1.0, 1.0], [-1.0, 1.0]])
+    diagram = Voronoi(np.vstack([xy - centre, far - centre]))  # centred: Qhull sees small numbers
+    regions = [diagram.regions[r] for r in diagram.point_region[: len(xy)]]
+    counts = np.array([len(r) for r in regions])
+    owner = np.repeat(np.arange(len(xy)), counts)
+    corners = diagram.vertices[np.concatenate(regions)] + centre
+    middle = np.column_stack([np.bincount(owner, corners[:, k]) for k in (0, 1)]) / counts[:, None]
+    offset = corners - middle[owner]
+    angle = np.arctan2(offset[:, 1], offset[:, 0])
+    order = np.lexsort((angle, owner))  # each cell's corners counter-clockwise
+    rings = shapely.linearrings(corners[order], indices=owner[order])
+    return shapely.polygons(rings)
+
+
+def voronoi_layer(layer: VoronoiLayer) -> Triangles:
+    """The triangles of a `voronoi` layer: a prism per point's cell inside the boundary."""
+    xy, table = _points(layer.points)
+    boundary = _boundary(layer, xy)
+    cells = shapely.intersection(_cells(xy, boundary), boundary)
+    if layer.gap > 0.0:
+        cells = shapely.buffer(cells, -layer.gap / 2, join_style="mitre")
+    empty = int((shapely.area(cells) <= 0.0).sum())
+    if empty:
+        note(
+            f"{table.source}: {empty} of {len(xy)} points have no cell (outside the boundary, "
+            "or narrower than the gap)"
+        )
+    return prism_triangles(
+        cells,
+        np.full(len(xy), layer.base),
+        heights(layer.height, table),
+        colors(layer.color, table),
+    )

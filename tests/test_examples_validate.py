@@ -1,0 +1,73 @@
+"""Every example pipeline validates, builds its scene from the committed data, and renders."""
+
+from __future__ import annotations
+
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import mfpipe
+from mfpipe.prepare import prepare_scene
+from mfpipe.sources import DataWarning
+
+EXAMPLES = Path(__file__).parent.parent / "examples"
+OBJECTS = {
+    "montreal": 58,
+    "voronoi": 400,
+    "bench_small": 96,
+    "bench_medium": 6693,
+    "bench_large": 22840,
+}
+"""Data objects each example must show (the software map's count follows the tree)."""
+NAMES = sorted(p.stem for p in EXAMPLES.glob("*.yaml"))
+
+
+def test_every_example_is_listed() -> None:
+    assert set(NAMES) == {*OBJECTS, "software_map"}
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_example_validates_with_the_shared_settings(name: str) -> None:
+    """960x540 to NAME.png beside the file, auto camera, AA + SSAO + soft shadows at least."""
+    pipeline = mfpipe.load(EXAMPLES / f"{name}.yaml")
+    assert pipeline.output.size == (960, 540)
+    assert pipeline.output.path == EXAMPLES / f"{name}.png"
+    assert pipeline.scene.camera.eye == pipeline.scene.camera.target == "auto"
+    assert {"antialiasing", "ssao", "soft_shadows"} <= {e.type for e in pipeline.effects}
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_example_scene_builds_from_the_committed_data(name: str) -> None:
+    """The geometry builds; only the data's known gaps are noted (8 prices on request)."""
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", DataWarning)
+        scene = prepare_scene(mfpipe.load(EXAMPLES / f"{name}.yaml").scene)
+    notes = [str(w.message) for w in caught if w.category is DataWarning]
+    if name == "voronoi":
+        assert len(notes) == 1 and "8 of 400 values of 'price' are missing" in notes[0]
+    elif name != "software_map":  # a live folder may hold empty files (noted)
+        assert notes == []
+    assert scene.objects == OBJECTS.get(name, scene.objects) > 0
+
+
+def test_apartments_script_reproduces_the_committed_csv(tmp_path: Path) -> None:
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("make", EXAMPLES / "data" / "make_apartments.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    module.main(tmp_path / "apartments.csv")
+    committed = (EXAMPLES / "data" / "apartments.csv").read_bytes()
+    assert (tmp_path / "apartments.csv").read_bytes() == committed
+
+
+@pytest.mark.parametrize("name", ["montreal", "software_map", "voronoi", "bench_small"])
+def test_example_renders(name: str, backend: str) -> None:
+    """A small, short render of the example shows its scene (not just background)."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", DataWarning)
+        result = mfpipe.render(EXAMPLES / f"{name}.yaml", backend=backend, frames=2, size=(96, 54))
+    assert result.image.shape == (54, 96, 4)
+    assert np.isfinite(result.image).all() and result.image[..., :3].std() > 0.05
