@@ -1,0 +1,200 @@
+"""Headless EGL contexts, the availability probe, GL size limits and the one GL object factory."""
+
+from __future__ import annotations
+
+import ctypes
+import functools
+from dataclasses import dataclass
+from importlib import resources
+from typing import TypeVar
+
+import moderngl
+import numpy as np
+
+from ...errors import BackendUnavailable
+
+GL_VERSION_REQUIRED = 330
+INSTALL_HINT = (
+    "install an EGL driver: on Debian/Ubuntu `apt-get install libegl1 libgl1-mesa-dri libgbm1` "
+    "(Mesa, software or GPU), or an NVIDIA driver with its EGL library"
+)
+_GL_TEXTURE_2D = 0x0DE1
+_GL_DEPTH_COMPONENT = 0x1902
+_GL_FLOAT = 0x1406
+_GL_DEPTH_COMPONENT32F = 0x8CAC
+
+T = TypeVar("T")
+
+
+def create_context() -> moderngl.Context:
+    """A new standalone OpenGL >= 3.3 core context on the default EGL display."""
+    return moderngl.create_context(standalone=True, backend="egl", require=GL_VERSION_REQUIRED)
+
+
+@functools.cache
+def _probe() -> str | None:
+    """Create, test and release one context (once per process): None if it renders floats."""
+    try:
+        ctx = create_context()
+    except Exception as exc:
+        return f"cannot create a headless OpenGL context through EGL ({exc}); {INSTALL_HINT}"
+    try:
+        if ctx.version_code < GL_VERSION_REQUIRED:
+            return (f"OpenGL {ctx.version_code / 100:.1f} found, 3.3 core needed "
+                    f"({ctx.info['GL_RENDERER']}); {INSTALL_HINT}")
+        for dtype in ("f4", "f2"):
+            texture = ctx.texture((4, 4), 4, dtype=dtype)
+            framebuffer = ctx.framebuffer([texture])
+            framebuffer.clear(0.25, 0.5, 0.75, 1.0)
+            values = np.frombuffer(framebuffer.read(components=4, dtype=dtype), dtype)
+            framebuffer.release()
+            texture.release()
+            if not np.array_equal(values.reshape(-1, 4)[0], [0.25, 0.5, 0.75, 1.0]):
+                return (f"float render targets ({dtype}) do not work on "
+                        f"{ctx.info['GL_RENDERER']}; {INSTALL_HINT}")
+        return None
+    except Exception as exc:
+        return f"the OpenGL context cannot render to float targets ({exc}); {INSTALL_HINT}"
+    finally:
+        ctx.release()
+
+
+def unavailable_reason(device: str | None = None) -> str | None:
+    """None if the backend can start here; else why not and what to install."""
+    if device is not None:
+        return (f"device {device!r} is not supported: the moderngl backend renders on the "
+                "default EGL display only (use 'moderngl' without a device)")
+    return _probe()
+
+
+@dataclass(frozen=True)
+class Limits:
+    """The GL limits a render target size must respect."""
+
+    texture: int
+    viewport: tuple[int, int]
+    renderbuffer: int
+
+    @classmethod
+    def of(cls, ctx: moderngl.Context) -> Limits:
+        """Query the limits of a context."""
+        viewport = ctx.info["GL_MAX_VIEWPORT_DIMS"]
+        return cls(
+            texture=int(ctx.info["GL_MAX_TEXTURE_SIZE"]),
+            viewport=(int(viewport[0]), int(viewport[1])),
+            renderbuffer=int(ctx.info["GL_MAX_RENDERBUFFER_SIZE"]),
+        )
+
+    def check(self, what: str, size: tuple[int, int]) -> None:
+        """Raise BackendUnavailable naming the first limit that size (width, height) exceeds."""
+        width, height = size
+        checks = (
+            ("GL_MAX_TEXTURE_SIZE", max(width, height), self.texture),
+            ("GL_MAX_VIEWPORT_DIMS[0]", width, self.viewport[0]),
+            ("GL_MAX_VIEWPORT_DIMS[1]", height, self.viewport[1]),
+            ("GL_MAX_RENDERBUFFER_SIZE", max(width, height), self.renderbuffer),
+        )
+        for name, value, limit in checks:
+            if value > limit:
+                raise BackendUnavailable(
+                    f"moderngl: the {what} of {width}x{height} exceeds {name} = {limit} of this "
+                    "OpenGL driver; choose a smaller size"
+                )
+
+
+def shader_source(name: str, defines: dict[str, object] | None = None) -> str:
+    """A shader of the shaders/ folder with #define lines inserted after its #version line."""
+    text = resources.files(__package__).joinpath("shaders", name).read_text()
+    version, _, body = text.partition("\n")
+    lines = [f"#define {key} {value}" for key, value in (defines or {}).items()]
+    return "\n".join([version, *lines, body])
+
+
+@functools.cache
+def _libgl() -> ctypes.CDLL:
+    """libGL, which glcontext's EGL backend loads too (its entry points use the current context)."""
+    return ctypes.CDLL("libGL.so.1")
+
+
+class Resources:
+    """A context and every GL object made through it; release() frees them all, once."""
+
+    def __init__(self, ctx: moderngl.Context) -> None:
+        self.ctx = ctx
+        self.objects: list = []
+
+    def _track(self, obj: T) -> T:
+        self.objects.append(obj)
+        return obj
+
+    def activate(self) -> None:
+        """Make this context current and leave it current (call first in every backend call)."""
+        # glcontext's EGL __exit__ does not restore the previous context: after a nested
+        # `with ctx:` none is current and later calls draw nothing. So enter, never exit.
+        self.ctx.__enter__()
+
+    def live(self) -> int:
+        """How many tracked GL objects are not released yet."""
+        return sum(not isinstance(o.mglo, moderngl.mgl.InvalidObject) for o in self.objects)
+
+    def buffer(self, data: bytes) -> moderngl.Buffer:
+        """A static vertex buffer."""
+        return self._track(self.ctx.buffer(data))
+
+    def texture(self, size: tuple[int, int], components: int, dtype: str) -> moderngl.Texture:
+        """A colour texture with NEAREST filters and no mipmaps (read with texelFetch only)."""
+        texture = self._track(self.ctx.texture(size, components, dtype=dtype))
+        texture.filter = (moderngl.NEAREST, moderngl.NEAREST)
+        texture.repeat_x = texture.repeat_y = False
+        return texture
+
+    def depth_texture(self, size: tuple[int, int]) -> moderngl.Texture:
+        """A float32 depth texture (GL_DEPTH_COMPONENT32F), NEAREST, no comparison mode."""
+        # moderngl allocates GL_DEPTH_COMPONENT24 (24-bit unorm on most GPUs): re-specify the
+        # storage as 32F in place; moderngl's view of it (a depth texture) stays valid.
+        texture = self._track(self.ctx.depth_texture(size))
+        gl = _libgl()
+        gl.glBindTexture(_GL_TEXTURE_2D, texture.glo)
+        gl.glTexImage2D(_GL_TEXTURE_2D, 0, _GL_DEPTH_COMPONENT32F, size[0], size[1], 0,
+                        _GL_DEPTH_COMPONENT, _GL_FLOAT, None)
+        gl.glBindTexture(_GL_TEXTURE_2D, 0)
+        texture.filter = (moderngl.NEAREST, moderngl.NEAREST)
+        texture.compare_func = ""
+        return texture
+
+    def framebuffer(
+        self, colors: list[moderngl.Texture], depth: moderngl.Texture | None = None
+    ) -> moderngl.Framebuffer:
+        """A framebuffer of the given attachments."""
+        return self._track(self.ctx.framebuffer(colors, depth))
+
+    def program(
+        self, vertex: str, fragment: str, defines: dict[str, object] | None = None
+    ) -> moderngl.Program:
+        """Compile and link a program from two shader files (with the same defines)."""
+        return self._track(self.ctx.program(vertex_shader=shader_source(vertex, defines),
+                                             fragment_shader=shader_source(fragment, defines)))
+
+    def vertex_array(self, program: moderngl.Program, content: list) -> moderngl.VertexArray:
+        """A vertex array (content empty for the full-screen triangle)."""
+        return self._track(self.ctx.vertex_array(program, content))
+
+    def release(self) -> None:
+        """Release every object (newest first), then the context; safe to call twice."""
+        if isinstance(self.ctx.mglo, moderngl.mgl.InvalidObject):
+            return
+        self.activate()
+        for obj in reversed(self.objects):
+            obj.release()
+        self.ctx.release()
+
+    def check_error(self, where: str) -> None:
+        """Raise if the context has recorded a GL error."""
+        error = self.ctx.error
+        if error != "GL_NO_ERROR":
+            raise RuntimeError(f"moderngl: {error} after {where}")
+
+
+def mat4(m: np.ndarray) -> bytes:
+    """A 4x4 (row-major, any float) matrix as the column-major float32 bytes GLSL expects."""
+    return np.ascontiguousarray(np.asarray(m, np.float32).T).tobytes()

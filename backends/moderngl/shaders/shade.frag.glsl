@@ -1,0 +1,55 @@
+#version 330 core
+// The shading formula of mfpipe.conventions, the one place the moderngl backend writes it:
+//   rgb = albedo * (ambient * ao + intensity * max(dot(n, l), 0) * s), alpha 1
+// ao = 1 without an SSAO pass (HAS_SSAO 0), s = 1 without a shadow pass (HAS_SHADOW 0).
+// Shadow test: q = L [P, 1], t = floor((q.xy + 1) / 2 * S); s = 1 if t is outside the map or
+// (q.z + 1) / 2 - bias <= map[t], else 0. Uncovered pixels get the background, alpha 1.
+
+uniform sampler2D position_map;  // xyz world position, w = face index + 1 (0: background)
+uniform sampler2D faces;         // per face k: texel 2k = normal, 2k + 1 = albedo
+uniform vec3 light_dir;
+uniform float light_intensity;
+uniform float ambient;
+uniform vec3 background;
+#if HAS_SSAO
+uniform sampler2D ao_map;
+#endif
+#if HAS_SHADOW
+uniform sampler2D shadow_map;
+uniform mat4 light_view_proj;
+uniform float shadow_bias;
+#endif
+
+out vec4 frame;
+
+vec4 face_texel(int index) {
+    int width = textureSize(faces, 0).x;
+    return texelFetch(faces, ivec2(index % width, index / width), 0);
+}
+
+void main() {
+    ivec2 pixel = ivec2(gl_FragCoord.xy);
+    vec4 position = texelFetch(position_map, pixel, 0);
+    if (position.w == 0.0) {
+        frame = vec4(background, 1.0);
+        return;
+    }
+    int face = int(position.w) - 1;
+    vec3 n = face_texel(2 * face).xyz;
+    vec3 albedo = face_texel(2 * face + 1).rgb;
+    float ao = 1.0;
+#if HAS_SSAO
+    ao = texelFetch(ao_map, pixel, 0).r;
+#endif
+    float s = 1.0;
+#if HAS_SHADOW
+    vec4 q = light_view_proj * vec4(position.xyz, 1.0);
+    float map_size = float(textureSize(shadow_map, 0).x);
+    vec2 t = floor((q.xy + 1.0) / 2.0 * map_size);
+    if (all(greaterThanEqual(t, vec2(0.0))) && all(lessThan(t, vec2(map_size)))) {
+        float stored = texelFetch(shadow_map, ivec2(t), 0).r;
+        s = ((q.z + 1.0) / 2.0 - shadow_bias <= stored) ? 1.0 : 0.0;
+    }
+#endif
+    frame = vec4(albedo * (ambient * ao + light_intensity * max(dot(n, light_dir), 0.0) * s), 1.0);
+}
