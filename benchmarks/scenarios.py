@@ -7,9 +7,11 @@ from .conftest import SCENES
 EFFECTS = {
     "antialiasing": {"type": "antialiasing"},
     "depth_of_field": {"type": "depth_of_field", "coc": 0.01},
-    "ssao": {"type": "ssao", "samples_per_frame": 8},
-    "soft_shadows": {"type": "soft_shadows", "map_size": 2048},
+    "ssao": {"type": "ssao", "radius": 6, "samples_per_frame": 4},
+    "soft_shadows": {"type": "soft_shadows", "map_size": 1024, "bias": 0.15},
 }
+"""Per-IF settings as cheap as the paper's (Fig. 2: "a simplified shadow pass and 4 SSAO samples
+per IF are sufficient"): the accumulation supplies the quality."""
 
 
 def pipeline(scene: str, effects: str, size: str, frames: int) -> dict:
