@@ -37,24 +37,26 @@ _DISC: dict[str, Generator] = {
 
 
 def square_kernel(
-    kind: KernelType, n: int, seed: int = 0, order: KernelOrder = "shuffled"
+    kind: KernelType, n: int, seed: int = 0, order: KernelOrder = "shuffled", stream: int = 0
 ) -> np.ndarray:
     """(n, 2) points in [-0.5, 0.5]^2 (sub-pixel offsets for anti-aliasing)."""
-    return _build(_SQUARE, kind, n, seed, order)
+    return _build(_SQUARE, kind, n, seed, order, stream)
 
 
 def disc_kernel(
-    kind: KernelType, n: int, seed: int = 0, order: KernelOrder = "shuffled"
+    kind: KernelType, n: int, seed: int = 0, order: KernelOrder = "shuffled", stream: int = 0
 ) -> np.ndarray:
     """(n, 2) points in the closed unit disc (lens / light-cone offsets)."""
-    return _build(_DISC, kind, n, seed, order)
+    return _build(_DISC, kind, n, seed, order, stream)
 
 
-def _build(table: dict[str, Generator], kind: str, n: int, seed: int, order: str) -> np.ndarray:
+def _build(
+    table: dict[str, Generator], kind: str, n: int, seed: int, order: str, stream: int
+) -> np.ndarray:
     """Validate, generate (n=1 is the unjittered origin) and order one kernel."""
     n = check_count(n)
     seed = check_seed(seed)
     if kind not in table:
         raise ValueError(f"kind must be one of {KINDS}, got {kind!r}")
     points = np.zeros((1, 2)) if n == 1 else table[kind](n, seed)
-    return order_points(points, order, seed)
+    return order_points(points, order, seed, stream)

@@ -18,14 +18,20 @@ def centre_first_indices(points: np.ndarray) -> np.ndarray:
     return np.lexsort((angle, squared))
 
 
-def order_points(points: np.ndarray, order: str, seed: int = 0) -> np.ndarray:
-    """Return ``points`` reordered as ``order`` asks (a new float64 array)."""
+def order_points(points: np.ndarray, order: str, seed: int = 0, stream: int = 0) -> np.ndarray:
+    """Return ``points`` reordered as ``order`` asks (a new float64 array).
+
+    ``stream`` picks an independent shuffle for the same seed: effects that each jitter by a
+    kernel (sub-pixel, lens, light) shuffle with their own stream, or sample i of every effect
+    would be the same point and the frames would sample a diagonal of the joint domain.
+    """
     seed = check_seed(seed)
     points = np.asarray(points, dtype=np.float64)
     if order == "generated":
         return points.copy()
     if order == "shuffled":
-        return points[np.random.default_rng([seed, SHUFFLE_STREAM]).permutation(len(points))]
+        rng = np.random.default_rng([seed, SHUFFLE_STREAM, stream])
+        return points[rng.permutation(len(points))]
     if order == "centre_first":
         return points[centre_first_indices(points)]
     raise ValueError(f"order must be one of {ORDERS}, got {order!r}")

@@ -162,6 +162,16 @@ def variants(data: dict, sweeps: tuple[str, ...]) -> Iterator[tuple[str, str, di
         yield "base", "as written", data
 
 
+def reference_data(data: dict, sweep: str) -> dict:
+    """What a sweep's variants converge against: the stack as written, or, where the option
+    itself changes the limit (SSAO samples, shadow map size), its most accurate setting."""
+    if sweep == "ssao_samples":
+        return _set_effect(data, "ssao", "samples_per_frame", max(SSAO_SAMPLES))
+    if sweep == "shadow_map":
+        return _set_effect(data, "soft_shadows", "map_size", max(SHADOW_MAPS))
+    return data
+
+
 def measure(
     data: dict, backend: str, checkpoints: list[int], refs: dict[str, np.ndarray]
 ) -> Iterator[tuple[int, float, str, dict]]:
@@ -197,16 +207,18 @@ def accuracy(
     checkpoints = sorted(set(frames))
     for backend in backends or base.backends:
         for stack, data in stacks(base).items():
-            stack_pipeline = load(data)
-            refs = {
-                "converged": references.converged(
-                    stack_pipeline, backend, reference_frames, use_cache
-                )
-            }
-            other = references.independent(stack_pipeline, backend, use_cache)
-            if other is not None:
-                refs["supersampled" if stack == "antialiasing" else "thin_lens"] = other
+            independent = references.independent(load(data), backend, use_cache)
+            converged: dict[str, np.ndarray] = {}
             for sweep, option, variant in variants(data, sweeps):
+                target = reference_data(data, sweep)
+                key = json.dumps(target, sort_keys=True, default=str)
+                if key not in converged:
+                    converged[key] = references.converged(
+                        load(target), backend, reference_frames, use_cache
+                    )
+                refs = {"converged": converged[key]}
+                if independent is not None and target is data:
+                    refs["supersampled" if stack == "antialiasing" else "thin_lens"] = independent
                 if progress:
                     progress(f"{backend} {stack} {sweep} {option}")
                 for count, seconds, ref, values in measure(variant, backend, checkpoints, refs):

@@ -21,6 +21,9 @@ from .schemas import SSAO, AntiAliasing, Camera, DepthOfField, Pipeline, SoftSha
 PER_FRAME_INPUTS = ("ndc_offset", "coc", "light", "ssao")
 """Names of the per-frame sample streams (see FrameSamples)."""
 
+STREAMS = {"aa": 0, "dof": 1, "light": 2}
+"""Independent shuffle streams per jittered effect, so equal seeds never correlate effects."""
+
 TYPICAL_DIFFERENCE = 0.1
 """A frame-to-frame difference (AA edge, penumbra, AO noise) the format must keep resolving."""
 
@@ -326,16 +329,18 @@ def make_plan(pipeline: Pipeline, scene: PreparedScene, frames: int | None = Non
     zeros2 = np.zeros((n, 2))
     ndc = zeros2
     if "ndc_offset" in varying:
-        ndc = 2.0 * square_kernel(aa.kernel.type, n, aa.kernel.seed, aa.kernel.order)
+        ndc = 2.0 * square_kernel(aa.kernel.type, n, aa.kernel.seed, aa.kernel.order, STREAMS["aa"])
         ndc = ndc / np.array([width, height], np.float64)
     coc = zeros2
     if "coc" in varying:
-        coc = dof.coc * disc_kernel(dof.kernel.type, n, dof.kernel.seed, dof.kernel.order)
+        lens = disc_kernel(dof.kernel.type, n, dof.kernel.seed, dof.kernel.order, STREAMS["dof"])
+        coc = dof.coc * lens
 
     base = cv.normalize(light.direction)
     light_dir = np.tile(base, (n, 1))
     if "light" in varying:
-        disc = disc_kernel(shadows.kernel.type, n, shadows.kernel.seed, shadows.kernel.order)
+        kernel = shadows.kernel
+        disc = disc_kernel(kernel.type, n, kernel.seed, kernel.order, STREAMS["light"])
         t1, t2 = cv.orthonormal_basis(base)
         spread = math.tan(math.radians(light.angular_radius))
         tilted = base + spread * (disc[:, :1] * t1 + disc[:, 1:] * t2)

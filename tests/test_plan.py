@@ -138,3 +138,23 @@ def test_stochastic_rgba8_never_warns() -> None:
     accumulation = {"format": "rgba8", "rounding": "stochastic"}
     plan = plan_of([{"type": "antialiasing"}], frames=4096, accumulation=accumulation)
     assert not any("stops resolving" in n for n in plan.notes)
+
+
+@pytest.mark.parametrize("kind", ["halton", "grid", "poisson"])
+def test_effects_with_equal_kernels_are_decorrelated(kind: str) -> None:
+    """AA, lens and light kernels of one type and seed shuffle independently: frame i's
+    sub-pixel offset does not predict its lens offset (|correlation| < 0.35 over 64 frames;
+    without separate streams halton and grid give exactly 1)."""
+    kernel = {"type": kind, "seed": 0}
+    plan = plan_of(
+        [
+            {"type": "antialiasing", "kernel": kernel},
+            {"type": "depth_of_field", "kernel": kernel},
+            {"type": "soft_shadows", "kernel": kernel},
+        ],
+        frames=64,
+        scene={"light": {"angular_radius": 5}},
+    )
+    aa, lens = plan.samples.ndc_offset[:, 0], plan.samples.coc[:, 0]
+    assert abs(np.corrcoef(aa, lens)[0, 1]) < 0.35
+    assert abs(np.corrcoef(aa, plan.samples.light_dir[:, 0])[0, 1]) < 0.35
