@@ -1,0 +1,29 @@
+"""The shadow pass: light window depth of the frame's light direction (orthographic, S x S)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ...plan import Frame
+from .context import Launcher
+from .raster import Rasterizer, SceneArrays
+
+
+class ShadowPass:
+    """A depth map from the light, rasterized like the geometry pass, without offsets.
+
+    Depth only: the map keeps the nearest depth as GL's LESS test does; the shade pass reads
+    its bits.
+    """
+
+    def __init__(self, launcher: Launcher, scene: SceneArrays, size: int) -> None:
+        self.size = size
+        self.raster = Rasterizer(launcher, scene.corners, (size, size), depth_only=True)
+
+    def run(self, frame: Frame) -> None:
+        """Clear the map to depth 1 and draw every triangle with the light's view-projection."""
+        self.raster.draw(None, frame.light_view_proj)
+
+    def read(self) -> np.ndarray:
+        """The map's window depth, float32, top row first."""
+        return np.ascontiguousarray(self.raster.depth()[::-1])
