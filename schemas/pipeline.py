@@ -48,16 +48,20 @@ class Output(Strict):
 
 
 class Agreement(Strict):
-    """Tolerances for comparing two backends' multi-frames (linear RGB, per channel)."""
+    """Tolerances for comparing two backends' multi-frames (linear RGB, per channel).
+
+    Defaults: measured moderngl/llvmpipe vs warp-cpu agreement (bit-exact on the test scenes;
+    at most 6e-6 mean and 0.00 % of pixels over 0.02 at 1280x720) with a wide margin.
+    """
 
     pixel: float = Field(
         0.02, gt=0.0, description="A pixel differs when a channel differs by more than this."
     )
     max_share: float = Field(
-        0.01, ge=0.0, le=1.0, description="Largest allowed share of differing pixels (0..1)."
+        0.001, ge=0.0, le=1.0, description="Largest allowed share of differing pixels (0..1)."
     )
     mean_abs: float = Field(
-        0.004, ge=0.0, description="Largest allowed mean absolute difference (0..1)."
+        1e-4, ge=0.0, description="Largest allowed mean absolute difference (0..1)."
     )
 
 
