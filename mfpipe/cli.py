@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import signal
 import sys
 import time
 from collections.abc import Callable, Sequence
@@ -103,33 +102,22 @@ def cmd_backends(args: argparse.Namespace) -> int:
     return 0
 
 
-class Terminated(Exception):
-    """SIGTERM, turned into an exception so the frames so far can be saved."""
-
-
-def _raise_terminated(signum: int, frame: object) -> None:
-    raise Terminated
-
-
 def cmd_render(args: argparse.Namespace) -> int:
-    """Render a pipeline (default: the built-in one) and write the multi-frame image."""
+    """Render a pipeline (default: the built-in one) and write the multi-frame image.
+
+    SIGINT and SIGTERM write the frames so far and exit with 130 and 143 (render_file).
+    """
     from .render_file import render_to_file
 
-    pipeline = _pipeline(args.pipeline)
-    previous = signal.signal(signal.SIGTERM, _raise_terminated)
-    try:
-        return render_to_file(
-            pipeline,
-            output=Path(args.output) if args.output else None,
-            backend=args.backend,
-            frames=args.frames,
-            size=args.size,
-            save_frames=args.save_frames or [],
-            quiet=args.quiet,
-            interrupted=(KeyboardInterrupt, Terminated),
-        )
-    finally:
-        signal.signal(signal.SIGTERM, previous)
+    return render_to_file(
+        _pipeline(args.pipeline),
+        output=Path(args.output) if args.output else None,
+        backend=args.backend,
+        frames=args.frames,
+        size=args.size,
+        save_frames=args.save_frames or [],
+        quiet=args.quiet,
+    )
 
 
 def cmd_compare(args: argparse.Namespace) -> int:
@@ -240,6 +228,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         code = args.func(args)
     except MfpipeError as exc:
+        print(f"mfpipe {args.command}: {exc}", file=sys.stderr)
+        return 1
+    except OSError as exc:  # the environment's doing (disk full, permissions), not a bug
         print(f"mfpipe {args.command}: {exc}", file=sys.stderr)
         return 1
     except KeyboardInterrupt:

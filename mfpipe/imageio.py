@@ -3,13 +3,17 @@
 .png: 8-bit sRGB; .tif/.tiff: 16-bit sRGB; .exr: 32-bit float linear. A file is written to a
 temporary file in the same folder and renamed over the target only when complete, so a failed
 or interrupted write never leaves a truncated file behind and an existing file stays intact.
+Files carry no time stamp (unless SOURCE_DATE_EPOCH is set), so the same image gives the same
+bytes.
 """
 
 from __future__ import annotations
 
 import contextlib
 import os
+import stat
 import tempfile
+import time
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -25,6 +29,18 @@ def linear_to_srgb(linear: np.ndarray) -> np.ndarray:
     """The sRGB opto-electronic transfer function (IEC 61966-2-1) on [0, 1]-clamped values."""
     x = np.clip(linear, 0.0, 1.0)
     return np.where(x <= 0.0031308, 12.92 * x, 1.055 * np.power(x, 1.0 / 2.4) - 0.055)
+
+
+def _timestamp() -> str:
+    """The DateTime stored in a file: SOURCE_DATE_EPOCH's (reproducible builds) or none.
+
+    OpenImageIO stamps EXR and TIFF files with the current time unless told otherwise, which
+    would make two renders of the same pipeline differ in bytes; the file's mtime keeps when.
+    """
+    epoch = os.environ.get("SOURCE_DATE_EPOCH", "").strip()
+    if not epoch.isdigit():
+        return ""
+    return time.strftime("%Y:%m:%d %H:%M:%S", time.gmtime(int(epoch)))
 
 
 def check_output(path: Path) -> None:
@@ -53,17 +69,45 @@ def encode(image: np.ndarray, suffix: str) -> np.ndarray:
     return out
 
 
+def _new_file_mode(path: Path) -> int:
+    """The permission bits path gets: those of the file it replaces, else 0o666 less the umask."""
+    try:
+        return stat.S_IMODE(path.stat().st_mode)
+    except OSError:
+        umask = os.umask(0)
+        os.umask(umask)
+        return 0o666 & ~umask
+
+
 @contextlib.contextmanager
 def atomic_path(path: Path) -> Iterator[Path]:
-    """A temporary path beside path (same extension); renamed over path only on success."""
+    """A temporary path beside path (same extension); renamed over path only on success.
+
+    The body writes the temporary file; on success it is flushed to disk, given the mode of
+    the file it replaces (or the umask's default) and renamed over path in one step, so a
+    reader sees the old file or the new one, never part of one. On any error, or an interrupt,
+    the temporary file is removed and path is untouched. Failures of mfpipe's own steps
+    (creating, syncing, renaming) are OutputErrors naming path.
+    """
     path = Path(path)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=path.suffix, dir=path.parent or ".")
-    os.close(fd)
+    folder = path.parent if str(path.parent) else Path(".")
     try:
-        yield Path(tmp)
-        os.replace(tmp, path)
+        fd, name = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=path.suffix, dir=folder)
+        os.close(fd)
+    except OSError as exc:
+        raise OutputError(f"{path}: cannot create a temporary file in {folder}: {exc}") from exc
+    tmp = Path(name)
+    try:
+        yield tmp
+        try:
+            with open(tmp, "rb+") as handle:
+                os.fsync(handle.fileno())
+            os.chmod(tmp, _new_file_mode(path))
+            os.replace(tmp, path)
+        except OSError as exc:
+            raise OutputError(f"{path}: cannot be written: {exc}") from exc
     except BaseException:
-        with contextlib.suppress(FileNotFoundError):
+        with contextlib.suppress(OSError):
             os.unlink(tmp)
         raise
 
@@ -81,6 +125,7 @@ def write_image(
     height, width, channels = pixels.shape
     spec = oiio.ImageSpec(width, height, channels, FORMATS[suffix])
     spec.attribute("Software", "mfpipe")
+    spec.attribute("DateTime", _timestamp())  # "" writes none: same image, same bytes
     metadata = metadata or {}
     for key, value in metadata.items():
         spec.attribute(f"mfpipe:{key}", str(value))
@@ -91,11 +136,15 @@ def write_image(
         out = oiio.ImageOutput.create(str(tmp))
         if out is None or not out.open(str(tmp), spec):
             raise OutputError(f"{path}: cannot be written: {oiio.geterror()}")
-        ok = out.write_image(np.ascontiguousarray(pixels))
-        error = out.geterror()
-        out.close()
-        if not ok:
-            raise OutputError(f"{path}: write failed: {error}")
+        try:
+            ok = out.write_image(np.ascontiguousarray(pixels))
+            error = out.geterror()
+        except OSError as exc:  # e.g. the disk is full
+            raise OutputError(f"{path}: cannot be written: {exc}") from exc
+        finally:
+            closed = out.close()  # buffered formats write their last bytes here
+        if not ok or not closed:
+            raise OutputError(f"{path}: write failed: {error or out.geterror() or 'unknown'}")
     return path
 
 

@@ -1,33 +1,54 @@
-"""`mfpipe render`: run a pipeline with a progress bar and write the images, nothing lost.
+"""`mfpipe render`: run a pipeline with progress output and write the images, nothing lost.
 
-The output folder is checked before any work; every file is written atomically; an interrupt
-(Ctrl-C, SIGTERM) writes the multi-frame accumulated so far, with its frame count in the file's
-metadata, and returns a non-zero exit code.
+Every output path (the image, the --save-frames stages and their strip) is checked before the
+backend starts; every file is written atomically (see imageio.atomic_path), so a failed run
+leaves an existing file as it was. SIGINT (Ctrl-C) or SIGTERM during the accumulation stops it
+after the frame in progress and writes the multi-frame so far, with `frames` (the count) and
+`interrupted=yes` in the file's metadata; the exit code is 128 + the signal number (130, 143).
+A second signal, or one before the first frame, stops at once and writes nothing.
 """
 
 from __future__ import annotations
 
 import hashlib
+import signal
 import sys
+import threading
+import time
 from pathlib import Path
+from types import FrameType, TracebackType
 
 import numpy as np
 
+from . import backends
 from .imageio import check_output, write_image
 from .scheduler import Renderer, with_overrides
 from .schemas import Pipeline
 
-INTERRUPTED_EXIT = 130
+INTERRUPTED_EXIT = 128 + signal.SIGINT
+"""Exit code after SIGINT (130); after SIGTERM it is 143."""
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+PROGRESS_EVERY = 1.0
+"""Seconds between progress lines when stderr is not a terminal."""
 
 
 def pipeline_hash(pipeline: Pipeline) -> str:
-    """A short content hash of the pipeline (after overrides), stored in the image metadata."""
-    return hashlib.sha256(pipeline.model_dump_json().encode()).hexdigest()[:16]
+    """A short content hash of the pipeline (after overrides), stored in the image metadata.
+
+    The output path is left out: where the image goes does not change it.
+    """
+    text = pipeline.model_dump_json(exclude={"output": {"path"}})
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
 def stage_path(output: Path, frames: int) -> Path:
     """Where the progressive stage after `frames` frames goes: NAME.f0004.EXT."""
     return output.with_name(f"{output.stem}.f{frames:04d}{output.suffix}")
+
+
+def strip_path(output: Path) -> Path:
+    """Where the side-by-side strip of the stages goes: NAME.strip.EXT."""
+    return output.with_name(f"{output.stem}.strip{output.suffix}")
 
 
 def strip(images: list[np.ndarray], gap: int = 4) -> np.ndarray:
@@ -40,6 +61,84 @@ def strip(images: list[np.ndarray], gap: int = 4) -> np.ndarray:
     return np.concatenate(parts[:-1], axis=1)
 
 
+class Interrupted(BaseException):
+    """A stop signal that could not wait for the end of a frame (a second one, or in set-up)."""
+
+    def __init__(self, signum: int) -> None:
+        self.signum = signum
+        super().__init__(signal.Signals(signum).name)
+
+    @property
+    def exit_code(self) -> int:
+        """128 + the signal number, as a shell reports a process the signal ended."""
+        return 128 + self.signum
+
+
+class StopRequests:
+    """SIGINT and SIGTERM handlers for one render, restored on exit.
+
+    While `deferred` is set (the accumulation loop), the first signal is only recorded in
+    `signum`, so the loop ends after a whole frame and the file holds exactly `frame` frames;
+    otherwise, or at a second signal, Interrupted is raised at once. Installed only in the main
+    thread (the only one Python delivers signals to).
+    """
+
+    def __init__(self) -> None:
+        self.signum: int | None = None
+        self.deferred = False
+        self._previous: dict[int, object] = {}
+
+    def __enter__(self) -> StopRequests:
+        if threading.current_thread() is threading.main_thread():
+            for signum in STOP_SIGNALS:
+                self._previous[signum] = signal.signal(signum, self._handle)
+        return self
+
+    def __exit__(
+        self, kind: type[BaseException] | None, exc: BaseException | None, tb: TracebackType | None
+    ) -> None:
+        for signum, handler in self._previous.items():
+            signal.signal(signum, handler)  # type: ignore[arg-type]
+
+    def _handle(self, signum: int, frame: FrameType | None) -> None:
+        """Record the first signal while deferred; otherwise stop at once."""
+        if self.deferred and self.signum is None:
+            self.signum = signum
+            return
+        raise Interrupted(signum)
+
+
+class Progress:
+    """A tqdm bar on a terminal; elsewhere (logs, pipes) a line per PROGRESS_EVERY seconds."""
+
+    def __init__(self, total: int, label: str, quiet: bool) -> None:
+        self.total, self.label, self.quiet = total, label, quiet
+        self.bar = None
+        self.last = -float("inf")
+        if not quiet and sys.stderr.isatty():
+            from tqdm import tqdm
+
+            self.bar = tqdm(total=total, unit="frame", file=sys.stderr, desc=label)
+
+    def update(self, frame: int, seconds: list[float]) -> None:
+        """Report that `frame` frames are accumulated (seconds: the time of each)."""
+        if self.bar is not None:
+            self.bar.update()
+        elif not self.quiet and (time.monotonic() - self.last >= PROGRESS_EVERY or frame == 1):
+            self.last = time.monotonic()
+            ms = 1000 * float(np.mean(seconds[-100:]))
+            print(
+                f"{self.label}: frame {frame}/{self.total} ({ms:.1f} ms per frame)",
+                file=sys.stderr,
+                flush=True,
+            )
+
+    def close(self) -> None:
+        """End the bar (a no-op for line output)."""
+        if self.bar is not None:
+            self.bar.close()
+
+
 def render_to_file(
     pipeline: Pipeline,
     output: Path | None = None,
@@ -48,63 +147,99 @@ def render_to_file(
     size: tuple[int, int] | None = None,
     save_frames: list[int] | None = None,
     quiet: bool = False,
-    interrupted: tuple[type[BaseException], ...] = (KeyboardInterrupt,),
 ) -> int:
-    """Render and write; returns the exit code (0, or 130 after an interrupt)."""
-    from tqdm import tqdm
-
+    """Render and write; returns the exit code (0, or 128 + signal number after an interrupt)."""
     pipeline = with_overrides(pipeline, frames, size)
     output = Path(output) if output else pipeline.output.path
-    check_output(output)
+    requested = sorted(set(save_frames or []))
+    for path in [output, *(stage_path(output, f) for f in requested)] + (
+        [strip_path(output)] if len(requested) > 1 else []
+    ):
+        check_output(path)
+    with StopRequests() as stop:
+        try:
+            return _render(pipeline, output, backend, requested, quiet, stop)
+        except Interrupted as exc:
+            if stop.deferred:  # a second signal inside a frame: its state is half updated
+                what = f"interrupted twice ({exc}): stopped at once without saving"
+            else:
+                what = f"interrupted ({exc}) before the first frame: nothing written"
+            print(f"{what}; {output} unchanged", file=sys.stderr)
+            return exc.exit_code
+
+
+def _note_fallback(renderer: Renderer) -> None:
+    """Say which preferred backends could not start, and why, when a later one renders."""
+    specs = renderer.backend_spec
+    specs = [specs] if isinstance(specs, str) else list(specs)
+    skipped = []
+    for state in backends.status(specs):
+        if state.available:
+            break
+        skipped.append(f"{state.name} ({state.reason})")
+    if skipped:
+        print(
+            f"note: rendering on {renderer.backend.name}; cannot start here: {'; '.join(skipped)}",
+            file=sys.stderr,
+        )
+
+
+def _render(
+    pipeline: Pipeline,
+    output: Path,
+    backend: str | None,
+    requested: list[int],
+    quiet: bool,
+    stop: StopRequests,
+) -> int:
+    """The accumulation loop and the writes of render_to_file (signals handled by stop)."""
     with Renderer(pipeline, backend) as renderer:
+        _note_fallback(renderer)
         n = renderer.frames
-        stages = sorted({f for f in save_frames or [] if f <= n})
-        dropped = sorted(set(save_frames or []) - set(stages))
-        if dropped:
+        stages = [f for f in requested if f <= n]
+        if len(stages) < len(requested):
+            dropped = [f for f in requested if f > n]
             print(f"note: --save-frames {dropped} exceed n = {n}; not written", file=sys.stderr)
-        for stage in stages:
-            check_output(stage_path(output, stage))
         meta = {
             "backend": renderer.backend.name,
             "frames_planned": n,
             "pipeline": pipeline_hash(pipeline),
         }
+        width, height = renderer.plan.size
+        progress = Progress(n, f"{renderer.backend.name} {width}x{height}", quiet)
         saved: list[np.ndarray] = []
-        bar = tqdm(
-            total=n,
-            unit="frame",
-            disable=quiet or None,
-            file=sys.stderr,
-            desc=f"{renderer.backend.name} {renderer.plan.size[0]}x{renderer.plan.size[1]}",
-        )
+        stop.deferred = True
         try:
-            while not renderer.done:
+            while not renderer.done and stop.signum is None:
                 renderer.step()
-                bar.update()
+                progress.update(renderer.frame, renderer.frame_times)
                 if renderer.frame in stages:
                     image = renderer.image()
                     saved.append(image)
-                    write_image(
-                        stage_path(output, renderer.frame),
-                        image,
-                        {**meta, "frames": renderer.frame},
-                    )
-        except interrupted:
-            bar.close()
-            done = renderer.frame
+                    stage = {**meta, "frames": renderer.frame}
+                    write_image(stage_path(output, renderer.frame), image, stage)
+        finally:
+            progress.close()
+        done = renderer.frame
+        if stop.signum is not None and done < n:
+            name = signal.Signals(stop.signum).name
             if done == 0:
-                print("interrupted before the first frame: nothing written", file=sys.stderr)
-                return INTERRUPTED_EXIT
-            write_image(output, renderer.image(), {**meta, "frames": done, "interrupted": "yes"})
-            print(f"interrupted: wrote {output} with {done} of {n} frames", file=sys.stderr)
-            return INTERRUPTED_EXIT
-        bar.close()
+                print(
+                    f"interrupted ({name}) before the first frame: nothing written", file=sys.stderr
+                )
+            else:
+                write_image(
+                    output, renderer.image(), {**meta, "frames": done, "interrupted": "yes"}
+                )
+                print(
+                    f"interrupted ({name}): wrote {output} with {done} of {n} frames",
+                    file=sys.stderr,
+                )
+            return 128 + stop.signum
         write_image(output, renderer.image(), {**meta, "frames": n})
         if len(saved) > 1:
             write_image(
-                output.with_name(f"{output.stem}.strip{output.suffix}"),
-                strip(saved),
-                {**meta, "frames": ",".join(map(str, stages))},
+                strip_path(output), strip(saved), {**meta, "frames": ",".join(map(str, stages))}
             )
         times = renderer.frame_times
         print(
@@ -112,4 +247,4 @@ def render_to_file(
             f"{1000 * float(np.mean(times)):.1f} ms per frame",
             file=sys.stderr,
         )
-    return 0
+    return 0 if stop.signum is None else 128 + stop.signum

@@ -57,7 +57,10 @@ def _resolve_existing_file(value: Path, info: ValidationInfo) -> Path:
 def _resolve(value: Path, info: ValidationInfo) -> Path:
     """Resolve a relative path against the folder given in the validation context (or the cwd)."""
     base = (info.context or {}).get("base_dir")
-    path = value.expanduser()
+    try:
+        path = value.expanduser()
+    except RuntimeError as exc:  # '~user' of a user that does not exist
+        raise ValueError(f"cannot expand {str(value)!r}: {exc}") from None
     if not path.is_absolute():
         path = Path(base or Path.cwd()) / path
     return path

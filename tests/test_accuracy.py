@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 import pytest
 
@@ -43,7 +45,7 @@ def test_error_decreases_with_frames(backend: str, effect: dict) -> None:
     errors = [r.rmse for r in report.rows if r.reference == "converged"]
     assert len(errors) == 4
     assert errors[-1] < 0.5 * errors[0], errors
-    assert all(b < 1.25 * a for a, b in zip(errors, errors[1:], strict=False)), errors
+    assert all(b < 1.25 * a for a, b in itertools.pairwise(errors)), errors
 
 
 def test_aa_converges_to_the_supersampled_reference(backend: str) -> None:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 from pathlib import Path
 
 import pytest
@@ -91,3 +92,33 @@ def test_render_into_missing_folder_fails_before_rendering(tmp_path: Path, capsy
     assert main(["render", str(path), "-o", str(target), "-q"]) == 1
     assert "does not exist" in capsys.readouterr().err
     assert not target.parent.exists()
+
+
+def test_file_system_errors_are_one_line_not_a_traceback(monkeypatch, capsys) -> None:
+    """An OSError from any command (disk full, permissions): exit 1 and one line naming it."""
+    import errno
+    import os
+
+    import mfpipe.cli
+
+    def full(args: object) -> int:
+        raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+
+    monkeypatch.setattr(mfpipe.cli, "cmd_schema", full)
+    assert main(["schema"]) == 1
+    err = capsys.readouterr().err
+    assert err == "mfpipe schema: [Errno 28] No space left on device\n"
+
+
+def test_progress_is_printed_as_lines_when_stderr_is_not_a_terminal(tmp_path: Path, capsys) -> None:
+    """Without a terminal (CI logs, pipes) render reports progress as plain lines, the first
+    one after frame 1, and a summary line; -q silences the progress."""
+    path = write(
+        tmp_path / "p.yaml", boxes_pipeline([BOX], effects=[{"type": "antialiasing"}], frames=3)
+    )
+    assert main(["render", str(path), "-o", str(tmp_path / "a.png")]) == 0
+    err = capsys.readouterr().err
+    assert re.search(r"^\S+ 64x48: frame 1/3 \(\d+\.\d ms per frame\)$", err, re.M), err
+    assert "wrote" in err and "3 frames" in err and "\r" not in err
+    assert main(["render", str(path), "-o", str(tmp_path / "a.png"), "-q"]) == 0
+    assert "frame 1/3" not in capsys.readouterr().err

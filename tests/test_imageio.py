@@ -62,7 +62,7 @@ def test_failed_write_leaves_the_old_file_intact(tmp_path: Path, monkeypatch) ->
         raise OSError(28, "No space left on device")
 
     monkeypatch.setattr(oiio.ImageOutput, "write_image", full_disk)
-    with pytest.raises(OSError, match="No space left"):
+    with pytest.raises(OutputError, match=r"a\.png: cannot be written: .*No space left"):
         write_image(target, ramp() * 0.5)
     assert target.read_bytes() == before
     assert sorted(p.name for p in tmp_path.iterdir()) == ["a.png"]
