@@ -13,7 +13,7 @@ from ...plan import Frame, Plan
 from ...prepare import PreparedScene
 from ..base import Backend, Readable
 from .accumulate import AccumulatePass
-from .context import Limits, Resources, create_context, unavailable_reason
+from .context import Limits, Resources, create_context, shared_context, unavailable_reason
 from .raster import GeometryPass, vertex_data
 from .shade import ShadePass
 from .shadow import ShadowPass
@@ -31,7 +31,8 @@ def _image(texture: moderngl.Texture) -> np.ndarray:
 
 
 class ModernGLBackend(Backend):
-    """Rasterizes with OpenGL through moderngl; one context per open(), released by close()."""
+    """Rasterizes with OpenGL through moderngl on the process's shared EGL context; open()
+    makes the GL objects of a plan, close() releases them all."""
 
     name: ClassVar[str] = "moderngl"
     capabilities: ClassVar[frozenset[str]] = frozenset(
@@ -62,9 +63,10 @@ class ModernGLBackend(Backend):
             raise BackendUnavailable(f"moderngl: {reason}")
         self.close()
         self.plan = plan
-        self.resources = res = Resources(create_context())
+        # One EGL context per process (shared_context): each new one leaks inside moderngl.
+        self.resources = res = Resources(shared_context(create_context))
         try:
-            res.activate()
+            res.reset()
             self._build(res, scene, plan)
             res.check_error("open")
         except BaseException:
@@ -155,7 +157,7 @@ class ModernGLBackend(Backend):
             self.resources.ctx.finish()
 
     def close(self) -> None:
-        """Release every GL object and the context; safe to call twice."""
+        """Release every GL object of this backend (the shared context stays); safe twice."""
         if self.resources is not None:
             self.resources.release()
         self.resources = None

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import ctypes
 import functools
+from collections import deque
+from collections.abc import Callable
 from dataclasses import dataclass
 from importlib import resources
 from typing import TypeVar
@@ -31,12 +33,59 @@ def create_context() -> moderngl.Context:
     return moderngl.create_context(standalone=True, backend="egl", require=GL_VERSION_REQUIRED)
 
 
+_SHARED: dict[str, object] = {}
+"""The attributes (mglo, version_code, ...) of the process's one standalone context."""
+
+
+def shared_context(factory: Callable[[], moderngl.Context] = create_context) -> moderngl.Context:
+    """A new moderngl.Context wrapper over the process's one standalone EGL context.
+
+    Each create/release of a context leaks about 41 KiB inside moderngl 5.13 / glcontext 3.1,
+    so the GL context is made once (lazily, by factory) and kept for the process. Each call
+    returns its own wrapper; Resources.release releases the wrapper's objects and invalidates
+    the wrapper, never the shared context."""
+    if not _SHARED:
+        first = factory()
+        _SHARED.update(vars(first))
+        # moderngl keeps `first` as its default context: leave it looking released.
+        first.mglo = moderngl.mgl.InvalidObject()
+    ctx = moderngl.Context.__new__(moderngl.Context)
+    vars(ctx).update(_SHARED, _info=None, _extensions=None, extra=None, _objects=deque())
+    return ctx
+
+
+def _offered_version() -> str | None:
+    """GL_VERSION and GL_RENDERER of a context made without requiring 3.3, if one can be made
+    and is below 3.3 (None otherwise: then the version is not why 3.3 failed)."""
+    for require in (320, 100):
+        try:
+            ctx = moderngl.create_context(standalone=True, backend="egl", require=require)
+        except Exception:
+            continue
+        try:
+            if ctx.version_code >= GL_VERSION_REQUIRED:
+                return None
+            return f"{ctx.info['GL_VERSION']}, {ctx.info['GL_RENDERER']}"
+        except Exception:
+            return None
+        finally:
+            ctx.release()
+    return None
+
+
 @functools.cache
 def _probe() -> str | None:
     """Create, test and release one context (once per process): None if it renders floats."""
     try:
         ctx = create_context()
     except Exception as exc:
+        offered = _offered_version()
+        if offered is not None:  # EGL works, but not with an OpenGL 3.3 core context
+            return (
+                f"cannot create a headless OpenGL 3.3 core context through EGL ({exc}): "
+                f"mfpipe needs OpenGL >= 3.3 core and this driver offers OpenGL {offered}; "
+                f"install a driver with OpenGL 3.3 core (Mesa, or a GPU vendor's); {INSTALL_HINT}"
+            )
         return f"cannot create a headless OpenGL context through EGL ({exc}); {INSTALL_HINT}"
     try:
         if ctx.version_code < GL_VERSION_REQUIRED:
@@ -179,14 +228,35 @@ class Resources:
         """A vertex array (content empty for the full-screen triangle)."""
         return self._track(self.ctx.vertex_array(program, content))
 
+    def reset(self) -> None:
+        """Bring the (shared) context to a known state before building on it: no pending GL
+        error, the default framebuffer bound, no capability enabled, default face culling."""
+        self.activate()
+        for _ in range(64):  # glGetError reports one flag per call
+            if self.ctx.error == "GL_NO_ERROR":
+                break
+        # moderngl re-binds its cached "bound framebuffer" after making a framebuffer: point
+        # that cache at framebuffer 0, not at one a previous backend deleted (a stale name
+        # is GL_INVALID_OPERATION). Released last by release(), which binds it first.
+        self._track(self.ctx.detect_framebuffer(0)).use()
+        self.ctx.enable_only(moderngl.NOTHING)
+        self.ctx.front_face = "ccw"
+        self.ctx.cull_face = "back"
+
     def release(self) -> None:
-        """Release every object (newest first), then the context; safe to call twice."""
+        """Release every object (newest first), then this wrapper of the context (the shared
+        EGL context itself stays for the next backend, see shared_context); safe twice."""
         if isinstance(self.ctx.mglo, moderngl.mgl.InvalidObject):
             return
         self.activate()
+        if self.objects and isinstance(self.objects[0], moderngl.Framebuffer):
+            self.objects[0].use()  # the default framebuffer of reset()
         for obj in reversed(self.objects):
             obj.release()
-        self.ctx.release()
+        if self.ctx.mglo is _SHARED.get("mglo"):
+            self.ctx.mglo = moderngl.mgl.InvalidObject()
+        else:
+            self.ctx.release()
 
     def check_error(self, where: str) -> None:
         """Raise if the context has recorded a GL error."""

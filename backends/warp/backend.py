@@ -17,6 +17,7 @@ from .context import (
     STARTUP,
     Launcher,
     Limits,
+    check_memory,
     load_modules,
     resolve_device,
     unavailable_reason,
@@ -26,6 +27,35 @@ from .raster import GeometryPass, SceneArrays
 from .shade import ShadePass
 from .shadow import ShadowPass
 from .ssao import SSAOPass
+
+_ACC_BYTES = {"rgba32f": 16, "rgba16f": 8, "rgba8": 4}
+_TRIANGLE_BYTES = 56 + 48
+"""A ScreenTriangle and its Planes (warp structs), per triangle and raster."""
+
+
+def memory_need(scene: PreparedScene, plan: Plan) -> int:
+    """Bytes of the arrays open() allocates for plan (an estimate, a little low, not high):
+    the G-buffer and its raster keys, the frame, the accumulation, AO, the shadow map and the
+    triangles (uploaded, and the screen triangles of each raster)."""
+    width, height = plan.size
+    per_pixel = 8 + 12 + 12 + 16 + 16 + _ACC_BYTES.get(plan.accumulation_format, 16)
+    if plan.has("ssao"):
+        per_pixel += 4
+    need = width * height * per_pixel
+    rasters = 1
+    if plan.has("shadow"):
+        need += plan.shadow_map_size**2 * 4
+        rasters = 2
+    faces = scene.triangle_count
+    return need + faces * (36 + 12 + 12) + int(faces * raster.ROOM) * _TRIANGLE_BYTES * rasters
+
+
+def _buffers(plan: Plan) -> str:
+    """The buffers memory_need counts, in words."""
+    width, height = plan.size
+    size = plan.shadow_map_size
+    shadow = f", a {size}x{size} shadow map" if plan.has("shadow") else ""
+    return f"the buffers of a {width}x{height} output{shadow} and the triangles"
 
 
 class WarpBackend(Backend):
@@ -70,6 +100,7 @@ class WarpBackend(Backend):
             limits.check("shadow map size", (plan.shadow_map_size, plan.shadow_map_size))
         warp()
         device = resolve_device(self.device)
+        check_memory(memory_need(scene, plan), _buffers(plan), device)
         self.setup_times = dict(STARTUP)
         self.plan = plan
         try:

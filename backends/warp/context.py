@@ -105,6 +105,51 @@ class Limits:
             )
 
 
+def available_memory(device: str) -> tuple[int, str] | None:
+    """The bytes a new allocation on device can use, and where that limit comes from: the
+    CUDA device's free memory, or on 'cpu' the smaller of /proc/meminfo MemAvailable and the
+    room left under this process's address-space limit (RLIMIT_AS); None if unknown."""
+    if device.startswith("cuda"):
+        try:
+            free = int(warp().get_device(device).free_memory)
+        except Exception:
+            return None
+        return free, f"free memory of {device}"
+    found: list[tuple[int, str]] = []
+    try:
+        with open("/proc/meminfo") as meminfo:
+            for line in meminfo:
+                if line.startswith("MemAvailable:"):
+                    found.append((int(line.split()[1]) * 1024, "MemAvailable in /proc/meminfo"))
+    except (OSError, ValueError):
+        pass
+    try:
+        import resource
+
+        soft = resource.getrlimit(resource.RLIMIT_AS)[0]
+        if soft != resource.RLIM_INFINITY:
+            used = 0
+            with open("/proc/self/status") as status:
+                for line in status:
+                    if line.startswith("VmSize:"):
+                        used = int(line.split()[1]) * 1024
+            found.append((max(soft - used, 0), "address space left under RLIMIT_AS"))
+    except (ImportError, OSError, ValueError):
+        pass
+    return min(found) if found else None
+
+
+def check_memory(need: int, what: str, device: str) -> None:
+    """Raise BackendUnavailable if need bytes (for what) exceed the memory available."""
+    limit = available_memory(device)
+    if limit is not None and need > limit[0]:
+        raise BackendUnavailable(
+            f"warp: not enough memory on device '{device}': {what} need about "
+            f"{need / 2**20:,.0f} MiB, {limit[1]} is {limit[0] / 2**20:,.0f} MiB; choose a "
+            "smaller size or shadow map"
+        )
+
+
 def load_modules(modules: Sequence[ModuleType], device: str) -> dict[str, float]:
     """Compile (or load from warp's disk cache) the kernels of each module; seconds per module."""
     wp = warp()
