@@ -145,7 +145,9 @@ def ssao_reference(
     * ``phi = a_j + rotation(x, y)``; sample pixel ``(x, y) + floor(alpha_j * r_px * (cos phi,
       sin phi) + 0.5)`` in window coordinates (y up); samples off screen or on background add 0;
     * ``v = Q - C`` (Q the sample's world position);
-      ``o_j = max(1 - v.v / radius^2, 0)^3 * max(v.n - bias, 0) / sqrt(v.v + eps * radius^2)``;
+      ``o_j = max(1 - v.v / radius^2, 0)^3 * max(v.n - bias, 0) / sqrt(v.v + eps * radius^2)``,
+      and ``o_j = 0`` exactly where ``v.n - bias <= 0`` or ``v.v >= radius^2`` (the term's value
+      there, without evaluating 0 / 0 when radius^2 underflows in float32: radius < 1e-19);
     * ``ao = clamp(1 - intensity * sum_j o_j / m, 0, 1)``; background pixels get ao = 1.
 
     Arrays are window-ordered (row 0 at the bottom), float32; returns (H, W) float32.
@@ -167,7 +169,10 @@ def ssao_reference(
         vv = np.sum(v * v, axis=-1)
         vn = np.sum(v * normal, axis=-1)
         falloff = np.maximum(np.float32(1.0) - vv / r2, np.float32(0.0)) ** 3
-        term = falloff * np.maximum(vn - np.float32(bias), 0) / np.sqrt(vv + SSAO_EPSILON * r2)
+        above = vn - np.float32(bias)
+        valid &= (above > 0) & (vv < r2)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            term = falloff * above / np.sqrt(vv + SSAO_EPSILON * r2)
         total += np.where(valid, term, np.float32(0.0))
     ao = np.clip(np.float32(1.0) - np.float32(intensity) * total / len(samples), 0.0, 1.0)
     return np.where(covered, ao, np.float32(1.0)).astype(np.float32)

@@ -31,15 +31,28 @@ HALF_STEP = {"rgba8": 0.5 / 255.0, "rgba16f": 2.0**-12, "rgba32f": 2.0**-25}
 """Half the storage step just below 1.0: an update smaller than this rounds away (nearest)."""
 
 
+FLOAT32_DRIFT_FRAMES = int(HALF_STEP["rgba8"] / 2.0**-26)
+"""Frames after which float32 rounding may have moved the running mean by half an 8-bit step.
+
+Each frame rounds acc + (IF - acc) / (i + 1) by up to 2^-25 (values under 1), later frames damp
+that by (i + 1) / n, so the drift is at most 2^-26 n; for slowly varying pixels (penumbrae,
+ramps) it comes close (measured 0.74 x the bound at 65 536 frames), for noisy ones it stays far
+under it. 131 586 frames: 0.5 / 255 of drift.
+"""
+
+
 def resolvable_frames(fmt: str, rounding: str) -> int | None:
     """Frames after which a TYPICAL_DIFFERENCE update rounds away; None if it never does.
 
     With nearest rounding, frame i moves the mean by (IF - acc) / (i + 1), which is lost once it
-    is under half a storage step. Stochastic rounding keeps the expected value and never stalls.
+    is not over half a storage step: the last frame count that resolves it is the largest n
+    with TYPICAL_DIFFERENCE / n > HALF_STEP (rgba8: 0.1 / 51 is exactly half a step, a tie
+    float32 rounding loses, so 50; rgba16f: 409). Stochastic rounding keeps the expected value
+    and never stalls.
     """
     if rounding == "stochastic":
         return None
-    return int(TYPICAL_DIFFERENCE / HALF_STEP[fmt])
+    return math.ceil(TYPICAL_DIFFERENCE / HALF_STEP[fmt] - 1e-9) - 1
 
 
 @dataclass(frozen=True)
@@ -218,6 +231,43 @@ def _fit_view(
     return target + far * direction, target
 
 
+DEPTH_MARGIN = 0.05
+"""Clip planes fitted to the scene keep this share of its depth range free before and after."""
+
+
+def _clip_planes(cam: Camera, view: np.ndarray, scene: PreparedScene) -> tuple[float, float]:
+    """Near and far distances: auto ones fitted to the scene, given ones tightened around it.
+
+    View depth is linear, so the 8 corners of the scene's bounds bound the depth of everything
+    drawn (lens and sub-pixel offsets move x and y only). A given plane outside that range clips
+    nothing, and moving it onto the range changes no pixel's visibility, only the float32 depth
+    resolution, which goes as d^2 / near: a given near of 1e-5 in front of a scene 8 units away
+    resolves 0.4 units there, the fitted near about 1e-6 units. A given plane that cuts into
+    the scene, or a near plane with scene in front of and behind it, is kept as it is.
+    """
+    corners = np.array(
+        [
+            [x, y, z]
+            for x in scene.bounds[:, 0]
+            for y in scene.bounds[:, 1]
+            for z in scene.bounds[:, 2]
+        ]
+    )
+    depth = -(view[:3, :3] @ corners.T + view[:3, 3:4])[2]
+    fitted_far = max(float(depth.max()) * (1.0 + DEPTH_MARGIN), 1e-6)
+    fitted_near = float(depth.min()) * (1.0 - DEPTH_MARGIN)
+    if cam.near == "auto":
+        near = max(fitted_near, fitted_far * 1e-4)
+    else:
+        near = max(float(cam.near), fitted_near)
+    far = fitted_far if cam.far == "auto" else min(float(cam.far), fitted_far)
+    if far <= near:
+        if cam.near != "auto" and cam.far != "auto":  # the planes clip the whole scene away
+            return float(cam.near), float(cam.far)
+        far = near * 10.0
+    return near, far
+
+
 def _camera(pipeline: Pipeline, scene: PreparedScene) -> CameraSetup:
     """Resolve auto framing and clip planes; all in the scene's local (re-centred) frame."""
     cam = pipeline.scene.camera
@@ -238,23 +288,7 @@ def _camera(pipeline: Pipeline, scene: PreparedScene) -> CameraSetup:
     if np.allclose(eye, target):
         raise ValueError("camera eye and target coincide")
     view = cv.look_at(eye, target, np.asarray(cam.up, np.float64))
-    near, far = cam.near, cam.far
-    if near == "auto" or far == "auto":
-        corners = np.array(
-            [
-                [x, y, z]
-                for x in scene.bounds[:, 0]
-                for y in scene.bounds[:, 1]
-                for z in scene.bounds[:, 2]
-            ]
-        )
-        depth = -(view[:3, :3] @ corners.T + view[:3, 3:4])[2]
-        auto_far = max(float(depth.max()) * 1.05, 1e-6)
-        auto_near = max(float(depth.min()) * 0.95, auto_far * 1e-4)
-        near = auto_near if near == "auto" else near
-        far = auto_far if far == "auto" else far
-        if far <= near:
-            far = near * 10.0
+    near, far = _clip_planes(cam, view, scene)
     focal = float(np.linalg.norm(target - eye))
     dof = pipeline.effect("depth_of_field")
     if isinstance(dof, DepthOfField) and dof.focal_distance != "auto":
@@ -282,6 +316,33 @@ def _light_matrices(direction: np.ndarray, scene: PreparedScene) -> np.ndarray:
         up = np.array([0.0, 0.0, 1.0]) if abs(d[2]) < 0.999 else np.array([0.0, 1.0, 0.0])
         out[k] = proj @ cv.look_at(centre + d * radius, centre, up)
     return out
+
+
+SHADOW_SLOPE = 0.75
+"""Texels of a horizontal receiver's own depth slope the shadow bias must cover (see below)."""
+SHADOW_ROUNDING = 2.0**-16
+"""Window-depth room for float32 rounding of the light transform (about 500 ulps at 0.5)."""
+MIN_RECEIVER_ELEVATION = 2.0
+"""Degrees; lights lower than this give a horizontal receiver under 3.5 % of their light."""
+
+
+def _shadow_bias(bias: float, light_dir: np.ndarray, map_size: int, radius: float) -> float:
+    """Shadow depth bias in window-depth units: the given one, or what keeps flat ground lit.
+
+    The light's map spans 2 * radius in depth and in width (window depth = distance / 2r). Its
+    up axis is world z, so a horizontal surface (the ground, roofs, flat cells) changes depth
+    along the map's y axis only, by cot(elevation) per unit, and a lookup lands up to half a
+    texel from the texel centre the map stored: the surface shadows itself (acne) unless the
+    bias exceeds cot(elevation) / (2 * map_size) in window units, whatever the scene's scale.
+    SHADOW_SLOPE = 0.75 texel keeps a margin for the lookup's rounding at texel borders.
+    """
+    given = bias / (2.0 * radius)
+    up = light_dir[:, 2]
+    lit = up > math.sin(math.radians(MIN_RECEIVER_ELEVATION))
+    if not np.any(lit):
+        return given
+    cot = float(np.max(np.hypot(light_dir[lit, 0], light_dir[lit, 1]) / up[lit]))
+    return max(given, SHADOW_SLOPE * cot / map_size + SHADOW_ROUNDING)
 
 
 def make_plan(pipeline: Pipeline, scene: PreparedScene, frames: int | None = None) -> Plan:
@@ -322,6 +383,13 @@ def make_plan(pipeline: Pipeline, scene: PreparedScene, frames: int | None = Non
             f"rounding stops resolving a {TYPICAL_DIFFERENCE} difference after about "
             f"{limit} frames; frames beyond that add little (use rgba32f, or stochastic "
             f"rounding for rgba8)"
+        )
+        warnings.warn(message, stacklevel=2)
+        notes.append(message)
+    if pipeline.accumulation.format == "rgba32f" and n > FLOAT32_DRIFT_FRAMES:
+        message = (
+            f"rgba32f rounding may move the running mean by up to half an 8-bit step after "
+            f"about {FLOAT32_DRIFT_FRAMES} frames; more frames may not improve the image"
         )
         warnings.warn(message, stacklevel=2)
         notes.append(message)
@@ -411,6 +479,15 @@ def make_plan(pipeline: Pipeline, scene: PreparedScene, frames: int | None = Non
     )
 
     radius = max(0.5 * float(np.linalg.norm(scene.bounds[1] - scene.bounds[0])), 1e-6)
+    shadow_bias = 0.0
+    if has_shadows:
+        shadow_bias = _shadow_bias(shadows.bias, light_dir, shadows.map_size, radius)
+        if shadow_bias > shadows.bias / (2.0 * radius):
+            notes.append(
+                f"soft_shadows bias {shadows.bias:g} is raised to {shadow_bias * 2 * radius:.3g} "
+                f"world units: with {shadows.map_size} texels over this scene, lower would let "
+                "flat ground shadow itself (acne)"
+            )
     return Plan(
         size=(width, height),
         frames=n,
@@ -425,7 +502,7 @@ def make_plan(pipeline: Pipeline, scene: PreparedScene, frames: int | None = Non
         light_ambient=light.ambient,
         background=scene.background,
         shadow_map_size=shadows.map_size if has_shadows else 0,
-        shadow_bias=shadows.bias / (2.0 * radius) if has_shadows else 0.0,
+        shadow_bias=shadow_bias,
         ssao_radius=ssao.radius if isinstance(ssao, SSAO) else 0.0,
         ssao_bias=ssao.bias if isinstance(ssao, SSAO) else 0.0,
         ssao_intensity=ssao.intensity if isinstance(ssao, SSAO) else 0.0,

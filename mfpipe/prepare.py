@@ -50,13 +50,24 @@ def face_normals(positions: np.ndarray) -> np.ndarray:
     return np.where(length > 0.0, cross / safe, np.array([0.0, 0.0, 1.0]))
 
 
+GROUND_GAP = 1e-5
+"""The auto ground lies this share of the data's diagonal under the data's lowest point."""
+
+
 def _ground(scene: Scene, data_bounds: np.ndarray) -> Triangles | None:
-    """Two triangles under the data, extended by the ground's margin."""
+    """Two triangles under the data, extended by the ground's margin.
+
+    The auto ground sits GROUND_GAP * diagonal under the lowest point rather than on it: flat
+    cells (zero-height boxes, Voronoi cells) lie on that point, and a face coplanar with the
+    ground ties with it in depth, so rounding picks the winner pixel by pixel and frame by frame
+    (speckle in the multi-frame). The gap is far under a pixel and far over float32 depth steps.
+    """
     if scene.ground is None:
         return None
     lo, hi = data_bounds
     pad = scene.ground.margin * max(hi[0] - lo[0], hi[1] - lo[1], 1e-9)
-    z = lo[2] if scene.ground.z == "auto" else scene.ground.z
+    gap = GROUND_GAP * float(np.linalg.norm(hi - lo))
+    z = lo[2] - gap if scene.ground.z == "auto" else scene.ground.z
     x0, y0, x1, y1 = lo[0] - pad, lo[1] - pad, hi[0] + pad, hi[1] + pad
     quad = np.array(
         [[[x0, y0, z], [x1, y0, z], [x1, y1, z]], [[x0, y0, z], [x1, y1, z], [x0, y1, z]]]
@@ -79,8 +90,15 @@ def prepare_scene(scene: Scene) -> PreparedScene:
     everything = Triangles.concatenate([data, ground]) if ground else data
     local = everything.positions - origin
     local_flat = local.reshape(-1, 3)
+    positions = local.astype(np.float32)
+    if not np.isfinite(positions).all():
+        largest = float(np.abs(local).max())
+        raise SceneError(
+            f"scene geometry spans {largest:.3g} world units from its centre, beyond float32 "
+            f"(max {float(np.finfo(np.float32).max):.3g}): scale the data down"
+        )
     return PreparedScene(
-        positions=local.astype(np.float32),
+        positions=positions,
         normals=face_normals(local).astype(np.float32),
         colors=everything.colors.astype(np.float32),
         origin=origin,

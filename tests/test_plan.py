@@ -122,7 +122,7 @@ def test_plan_description_lists_passes_and_when_they_run() -> None:
 
 
 @pytest.mark.parametrize(
-    ("fmt", "rounding", "limit"), [("rgba8", "nearest", 51), ("rgba16f", "nearest", 409)]
+    ("fmt", "rounding", "limit"), [("rgba8", "nearest", 50), ("rgba16f", "nearest", 409)]
 )
 def test_warns_when_frames_exceed_what_the_format_resolves(fmt, rounding, limit) -> None:
     """Nearest rounding loses updates under half a step: 0.1 / (i + 1) < step / 2."""

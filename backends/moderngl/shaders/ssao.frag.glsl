@@ -7,7 +7,8 @@
 //   row per sample j and one column per whole degree k: GLSL's sin and cos have
 //   driver-defined precision, and an ulp flips floor() below on some pixels
 //   sample pixel (x, y) + floor(alpha_j r_px (cos phi, sin phi) + 0.5); off screen / background: 0
-//   v = Q - C, o_j = max(1 - v.v / r^2, 0)^3 max(v.n - bias, 0) / sqrt(v.v + eps r^2)
+//   v = Q - C, o_j = max(1 - v.v / r^2, 0)^3 max(v.n - bias, 0) / sqrt(v.v + eps r^2),
+//   o_j = 0 where v.n - bias <= 0 or v.v >= r^2 (never 0 / 0)
 //   ao = clamp(1 - intensity sum_j o_j / M, 0, 1); background: ao = 1
 
 uniform sampler2D position_map;  // xyz world position, w = face index + 1 (0: background)
@@ -55,8 +56,12 @@ void main() {
         }
         vec3 v = other.xyz - centre.xyz;
         float vv = dot(v, v);
+        float vn = dot(v, n) - bias;
+        if (vn <= 0.0 || vv >= radius2) {
+            continue;  // the term is exactly 0; computing it gives 0 / 0 once radius^2 underflows
+        }
         float falloff = max(1.0 - vv / radius2, 0.0);
-        total += falloff * falloff * falloff * max(dot(v, n) - bias, 0.0) / sqrt(vv + epsilon2);
+        total += falloff * falloff * falloff * vn / sqrt(vv + epsilon2);
     }
     ao = clamp(1.0 - intensity * total / float(M), 0.0, 1.0);
 }

@@ -1,0 +1,157 @@
+"""Hard cases of SSAO: radii far under a pixel and far over the scene, depth discontinuities.
+
+The obscurance of mfpipe.conventions.ssao_reference, per sample j: v = Q - C,
+o_j = max(1 - v.v / r^2, 0)^3 max(v.n - bias, 0) / sqrt(v.v + eps r^2), 0 where v.n - bias <= 0
+or v.v >= r^2, and ao = clamp(1 - intensity sum_j o_j / m, 0, 1). Each test names the exact
+value the formula must give in its limit, so any NaN, clamp of NaN or stray sample shows.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import mfpipe
+
+from .conftest import boxes_pipeline
+
+SIZE = (64, 48)
+FRAMES = 4
+SCENE = [
+    {"x": 0, "y": 0, "width": 1, "depth": 1, "height": 1},
+    {"x": 1.5, "y": 0.2, "width": 1, "depth": 1.5, "height": 0.3},
+]
+
+
+def ao_frames(pipeline: dict, backend: str) -> np.ndarray:
+    """(frames, H, W) ao buffers of every IF."""
+    with mfpipe.Renderer(pipeline, backend=backend) as renderer:
+        frames = []
+        for _ in range(renderer.frames):
+            renderer.step(1)
+            frames.append(renderer.image("ao"))
+    return np.array(frames)
+
+
+@pytest.mark.parametrize("radius", [1e-30, 1e-12, 1e-3, 1.0, 1e3, 1e20])
+@pytest.mark.filterwarnings("ignore:overflow encountered in cast:RuntimeWarning")
+def test_ao_stays_in_the_unit_range_and_exact_in_its_limits(backend: str, radius: float) -> None:
+    """min and max of ao over 4 IFs, bias 0, for radii from 1e-30 to 1e20 (scene: 2.5 units).
+
+    Under a pixel (r_px = r proj_scale / d < 0.5 for every sample) each sample is the pixel
+    itself, v = 0 and v.n - bias = 0: the term is 0 and ao is exactly 1. Once r^2 underflows
+    (r < 1e-19) the formula's 0 / 0 must not be evaluated: the moderngl shader did, got NaN
+    and clamped it to ao = 0 (black) where warp gave 1, until both skipped zero terms. Far over
+    the screen (r_px alpha_j >= 470 px for the smallest alpha at r = 1e3) every sample is off
+    screen and ao is exactly 1 again; r^2 = inf (r = 1e20: the backends' float32 cast warns of
+    the overflow) is the formula's own limit, every term 0 and no NaN. In between (r = 1), ao
+    spans (0, 1].
+    """
+    pipeline = boxes_pipeline(
+        SCENE,
+        scene={"ground": {"margin": 1.0}},
+        effects=[{"type": "ssao", "radius": radius, "bias": 0.0}],
+        frames=FRAMES,
+        output={"size": list(SIZE)},
+    )
+    ao = ao_frames(pipeline, backend)
+    assert np.all(np.isfinite(ao))
+    assert ao.min() >= 0.0 and ao.max() <= 1.0
+    print(f"radius {radius:g}: ao in [{ao.min():.4f}, {ao.max():.4f}]")
+    if radius <= 1e-3 or radius >= 1e3:
+        assert np.all(ao == 1.0)
+    else:
+        assert ao.min() < 0.9 and ao.max() == 1.0
+
+
+@pytest.mark.parametrize("radius", [1e-3, 1.0, 30.0, 1e6])
+def test_open_flat_ground_is_unoccluded_at_every_radius(backend: str, radius: float) -> None:
+    """ao of a scene that is one plane (3 x 3 flat cells at z = 0, no ground), bias 0: all 1.
+
+    Every sample lies on the plane, so v.n is the rounding of interpolated heights: exactly 0
+    here (every vertex has local z = 0, so z / w interpolates to 0), and v.n - bias = 0 gives
+    o_j = 0 for any radius, from a thousandth of a cell to a million scenes.
+    """
+    cells = [
+        {"x": i, "y": j, "width": 1, "depth": 1, "height": 0, "color": "#a0a0a0"}
+        for i in range(3)
+        for j in range(3)
+    ]
+    pipeline = boxes_pipeline(
+        cells,
+        scene={"ground": None},
+        effects=[{"type": "ssao", "radius": radius, "bias": 0.0}],
+        frames=FRAMES,
+        output={"size": list(SIZE)},
+    )
+    ao = ao_frames(pipeline, backend)
+    assert np.all(ao == 1.0)
+
+
+POSTS = [
+    {"x": -0.6 + 1.5 * k, "y": 2.0 + 6.0 * k, "width": 0.3, "depth": 0.3, "height": 1.2 + 0.6 * k}
+    for k in range(5)
+]
+"""Posts from 3 to 30 units from the eye, in front of ground running to 60 units."""
+LOW = {"eye": [0.0, -1.0, 1.5], "target": [1.0, 12.0, 0.4], "fov": 50.0}
+
+
+@pytest.mark.parametrize(
+    "planes", [{}, {"near": 1e-4, "far": 100.0}], ids=["fitted", "far-near-1e6"]
+)
+def test_ssao_draws_no_halo_across_depth_discontinuities(backend: str, planes: dict) -> None:
+    """ao of ground pixels that are farther than the radius from every post, in 4 IFs: all 1.
+
+    Screen-space AO samples across silhouettes: a ground pixel beside a post's outline samples
+    the post, which is close on screen but far in depth. The range check (v.v >= r^2 gives 0)
+    must keep those samples out, or the posts get dark halos on the ground behind them. With
+    r = 0.3 and posts 3 to 30 units away the screen radius spans 0.4 to 4 pixels at the far end
+    and up to 10 pixels near the eye. A ground pixel's world point (float64 ray cast through
+    its centre) farther than r from every post's box (1 % margin) has every term 0: ground
+    samples have v.n - bias <= 0, post samples v.v >= r^2. Checked with fitted clip planes and
+    with far / near = 1e6 (SSAO reads world positions, not depth: the same answer).
+    """
+    pipeline = boxes_pipeline(
+        POSTS,
+        scene={"ground": {"margin": 3.0, "color": "#00ff00"}, "camera": {**LOW, **planes}},
+        effects=[{"type": "ssao", "radius": 0.3}],
+        frames=FRAMES,
+        output={"size": list(SIZE)},
+    )
+    with mfpipe.Renderer(pipeline, backend=backend) as renderer:
+        ground = np.zeros(SIZE[::-1], bool)
+        ao = []
+        for _ in range(renderer.frames):
+            renderer.step(1)
+            ao.append(renderer.image("ao"))
+            ground = renderer.image("albedo")[..., 1] > 0.5
+        camera, origin = renderer.plan.camera, renderer.scene.origin
+        ground_z = float(renderer.scene.positions[-1, 0, 2])
+    width, height = SIZE
+    tan_half = np.tan(np.radians(camera.fov) / 2)
+    xs = ((np.arange(width) + 0.5) / width * 2 - 1) * tan_half * width / height
+    ys = ((np.arange(height) + 0.5) / height * 2 - 1) * tan_half
+    dx, dy = np.meshgrid(xs, ys[::-1])
+    rotation, translation = camera.view[:3, :3], camera.view[:3, 3]
+    eye = -rotation.T @ translation
+    direction = np.stack([dx, dy, -np.ones_like(dx)], axis=-1) @ rotation
+    point = eye + ((ground_z - eye[2]) / direction[..., 2])[..., None] * direction
+    distance = np.full(SIZE[::-1], np.inf)
+    for post in POSTS:
+        lo = np.array([post["x"], post["y"], 0.0]) - origin
+        hi = lo + np.array([post["width"], post["depth"], post["height"]])
+        gap = np.maximum(np.maximum(lo - point, point - hi), 0.0)
+        distance = np.minimum(distance, np.linalg.norm(gap, axis=-1))
+    open_ground = ground & (distance > 0.3 * 1.01)
+    beside = np.zeros_like(open_ground)
+    beside[:, 1:] |= ~ground[:, :-1]
+    beside[:, :-1] |= ~ground[:, 1:]
+    ao = np.array(ao)
+    halo = int(np.sum(ao[:, open_ground] < 1.0))
+    print(
+        f"{planes or 'fitted'}: {int(open_ground.sum())} open ground pixels, "
+        f"{int((open_ground & beside).sum())} beside a silhouette; {halo} darkened"
+    )
+    assert (open_ground & beside).sum() >= 10, "the check must reach silhouettes"
+    assert ao.min() < 0.95, "the posts occlude the ground near their feet"
+    assert halo == 0
