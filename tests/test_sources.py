@@ -227,6 +227,26 @@ def test_empty_directory_is_an_error_not_an_empty_map(tmp_path: Path) -> None:
         build({"type": "treemap", "source": {"type": "directory", "path": str(tmp_path)}})
 
 
+def test_treemap_too_deep_for_its_padding_says_so(tmp_path: Path) -> None:
+    """A leaf 2000 levels deep: with padding its cell shrinks to nothing (a SceneError naming
+    the depth, not a zero-area note); without padding it is drawn."""
+    path = tmp_path / "t.csv"
+    path.write_text("path,size\n" + "/".join(f"d{i}" for i in range(2000)) + ",1\n")
+    spec = {"type": "treemap", "source": {"type": "csv", "path": str(path)}, "level_height": 0.0}
+    with pytest.raises(SceneError, match=r"nested up to 2000 levels deep with padding 0\.5"):
+        build(spec)
+    assert quiet_build(spec | {"padding": 0.0}).objects == 1
+
+
+def test_treemap_of_huge_areas_keeps_their_ratio(tmp_path: Path) -> None:
+    path = tmp_path / "t.csv"
+    path.write_text("path,size\na,1e308\nb,5e307\n")
+    spec = {"type": "treemap", "source": {"type": "csv", "path": str(path)}, "padding": 0.0,
+            "level_height": 0.0}  # fmt: skip
+    area, _ = tops(quiet_build(spec))
+    assert sorted(area) == pytest.approx([5000 / 3] * 2 + [10000 / 3] * 2)  # two per top
+
+
 def test_symbolic_link_loops_are_skipped_and_counted(tmp_path: Path) -> None:
     root = make_tree(tmp_path / "t")
     os.symlink(root, root / "pkg" / "loop")  # a link back up: endless without loop detection
@@ -293,6 +313,20 @@ def test_voronoi_of_one_point_is_its_box() -> None:
 def test_voronoi_repeated_points_are_an_error() -> None:
     with pytest.raises(SceneError, match="point 3 repeats the point of point 1"):
         build(points([0, 1, 0], [0, 1, 0]))
+
+
+def test_voronoi_cells_do_not_depend_on_units() -> None:
+    """Qhull runs on scaled coordinates: points 1e30 apart tile their box like points 1 apart."""
+    rng = np.random.default_rng(7)
+    xy = rng.uniform(-1, 1, size=(30, 2))
+    small, _ = tops(quiet_build(points(list(xy[:, 0]), list(xy[:, 1]))))
+    huge, _ = tops(quiet_build(points(list(xy[:, 0] * 1e30), list(xy[:, 1] * 1e30))))
+    assert huge.sum() / 1e60 == pytest.approx(small.sum(), rel=1e-5)
+
+
+def test_voronoi_coordinates_beyond_the_limit_are_an_error() -> None:
+    with pytest.raises(SceneError, match="column 'y' of point 2 is -1e\\+200"):
+        build(points([0, 1, 2], [0, -1e200, 2]))
 
 
 # --- extruded GeoJSON -------------------------------------------------------------------------

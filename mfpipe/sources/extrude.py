@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 import shapely
+from shapely.errors import GEOSException
 from shapely.geometry import shape
 
 from ..errors import SceneError
@@ -37,9 +38,27 @@ def _features(path: Path) -> list[dict]:
     raise SceneError(f"{path}: not GeoJSON (expected a FeatureCollection, Feature or geometry)")
 
 
+def _collection(collection: shapely.GeometryCollection) -> tuple[shapely.Geometry, bool]:
+    """A GeometryCollection's polygonal members as one (multi)polygon, and whether any member
+    was invalid. Invalid members (bow-ties, ...) are repaired with make_valid first, as
+    union_all of an invalid polygon fails with a GEOS TopologyException."""
+    members = np.array([g for g in collection.geoms if g.geom_type in POLYGONAL], dtype=object)
+    invalid = ~shapely.is_valid(members) if len(members) else np.zeros(0, bool)
+    if invalid.any():
+        fixed = shapely.make_valid(members[invalid], method="structure", keep_collapsed=False)
+        parts = shapely.get_parts(fixed)
+        members = np.concatenate(
+            [members[~invalid], parts[np.isin(shapely.get_type_id(parts), [3, 6])]]
+        )
+    return shapely.union_all(members), bool(invalid.any())
+
+
 def _polygons(path: Path, features: list[dict]) -> tuple[list, list[dict], list[int]]:
-    """Shapely polygons, property records and 1-based numbers of the features with an area."""
-    geometries, records, numbers, skipped = [], [], [], 0
+    """Shapely polygons, property records and 1-based numbers of the features with an area.
+
+    A feature whose properties are neither an object nor null (RFC 7946, 3.2) is a SceneError;
+    a GeometryCollection counts by its polygonal members, invalid ones repaired (noted)."""
+    geometries, records, numbers, skipped, repaired = [], [], [], 0, 0
     for number, feature in enumerate(features, start=1):
         geometry = feature.get("geometry") if isinstance(feature, dict) else None
         try:
@@ -47,16 +66,31 @@ def _polygons(path: Path, features: list[dict]) -> tuple[list, list[dict], list[
         except Exception:  # shapely raises many kinds for malformed coordinates
             polygon = None
         if polygon is not None and polygon.geom_type == "GeometryCollection":
-            polygon = shapely.union_all([g for g in polygon.geoms if g.geom_type in POLYGONAL])
+            try:
+                polygon, invalid = _collection(polygon)
+            except GEOSException:  # beyond make_valid's repair: not drawn
+                polygon, invalid = None, False
+            repaired += invalid
         if polygon is None or polygon.geom_type not in POLYGONAL or polygon.is_empty:
             skipped += 1
             continue
+        properties = feature.get("properties")
+        if properties is not None and not isinstance(properties, dict):
+            raise SceneError(
+                f"{path}: feature {number} has properties of type {type(properties).__name__} "
+                f"({json.dumps(properties)[:40]}); GeoJSON properties are an object or null"
+            )
         geometries.append(polygon)
-        record = dict(feature.get("properties") or {})
+        record = dict(properties or {})
         if "id" in feature:  # GeoJSON's feature id is a field too, unless a property has the name
             record.setdefault("id", feature["id"])
         records.append(record)
         numbers.append(number)
+    if repaired:
+        note(
+            f"{path}: repaired the invalid polygons of {repaired} geometry collections with "
+            "shapely.make_valid before joining their members"
+        )
     if skipped:
         note(f"{path}: skipped {skipped} features without a readable polygon")
     if not geometries:
@@ -65,7 +99,11 @@ def _polygons(path: Path, features: list[dict]) -> tuple[list, list[dict], list[
 
 
 def _project(path: Path, geometries: np.ndarray, projection: str) -> np.ndarray:
-    """The geometries in metres (or untouched for projection none); coordinates must be finite."""
+    """The geometries in metres (or untouched for projection none); coordinates must be finite.
+
+    Positions [x, y, z] (RFC 7946 allows an elevation) are used as [x, y]: z is dropped, for
+    either projection (a prism's elevations are its layer's base and height)."""
+    geometries = shapely.force_2d(geometries)
     coords = shapely.get_coordinates(geometries)
     if not np.isfinite(coords).all():
         raise SceneError(f"{path}: coordinates contain NaN or infinity")

@@ -66,7 +66,11 @@ def _walk_directory(source: DirectoryTree, need_lines: bool) -> Tree:
     records: list[dict] = []
     skipped = {"unreadable": 0, "links": 0, "visited": 0, "special": 0}
     root = source.path
-    visited = {(root.stat().st_dev, root.stat().st_ino)}
+    try:
+        info = root.stat()
+    except OSError as exc:
+        raise SceneError(f"{root}: the folder cannot be read: {exc.strerror or exc}") from exc
+    visited = {(info.st_dev, info.st_ino)}
     stack: list[tuple[str, tuple[str, ...]]] = [(str(root), ())]
     follow = source.follow_symlinks
     excluded = re.compile("|".join(translate(p) for p in source.exclude) or "(?!)").match
@@ -75,8 +79,13 @@ def _walk_directory(source: DirectoryTree, need_lines: bool) -> Tree:
         try:
             with os.scandir(folder) as scan:
                 entries = sorted(scan, key=lambda e: e.name)
-        except OSError:
+        except OSError as exc:
             skipped["unreadable"] += 1
+            if not parts:  # the root itself: nothing to map
+                _note_skipped(root, skipped)
+                raise SceneError(
+                    f"{root}: the folder cannot be read: {exc.strerror or exc}"
+                ) from exc
             continue
         for entry in entries:
             if excluded(entry.name):

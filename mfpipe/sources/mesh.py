@@ -1,12 +1,45 @@
-"""Triangle meshes from files, read with trimesh."""
+"""Triangle meshes from files, read with trimesh.
+
+A truncated file is a SceneError where the format records how much follows: trimesh itself
+checks STL, PLY and GLB; for OFF the header's vertex and face counts are checked here against
+the lines that follow (trimesh drops a cut-off last face silently). OBJ records no counts: a
+file cut between two faces loads as the shorter mesh it then is.
+"""
 
 from __future__ import annotations
+
+import re
+from pathlib import Path
 
 import numpy as np
 
 from ..errors import SceneError
 from ..schemas import MeshLayer, srgb_to_linear
 from .triangles import Triangles
+
+
+def _check_off(path: Path) -> None:
+    """SceneError where an OFF file holds fewer vertices or complete faces than its header
+    counts (read line by line, '#' comments dropped, as trimesh reads it)."""
+    text = path.read_bytes().decode("utf-8", errors="replace")
+    lines = [line.split("#", 1)[0].split() for line in text.splitlines()]
+    tokens = [line for line in lines if line]
+    if not tokens or not re.fullmatch(r"[A-Z]*OFF", tokens[0][0]):
+        return  # not the header trimesh read: nothing to compare
+    counts = tokens[0][1:] or (tokens[1] if len(tokens) > 1 else [])
+    body = tokens[1:] if tokens[0][1:] else tokens[2:]
+    try:
+        vertex_count, face_count = int(counts[0]), int(counts[1])
+    except (IndexError, ValueError):
+        return  # trimesh accepted it: a header this check does not understand
+    faces = body[vertex_count : vertex_count + face_count]
+    complete = sum(1 for f in faces if f[0].isdigit() and len(f) > int(f[0]))
+    vertices = min(len(body), vertex_count)
+    if vertices < vertex_count or complete < face_count:
+        raise SceneError(
+            f"mesh {path}: the OFF header counts {vertex_count} vertices and {face_count} faces "
+            f"but the file holds {vertices} and {complete} complete faces (truncated?)"
+        )
 
 
 def mesh_layer(layer: MeshLayer) -> Triangles:
@@ -20,6 +53,8 @@ def mesh_layer(layer: MeshLayer) -> Triangles:
             f"mesh {layer.path}: cannot be read as a mesh; the file may be truncated or not in "
             f"the format its extension names (trimesh: {type(exc).__name__}: {exc})"
         ) from exc
+    if Path(layer.path).suffix.lower() == ".off":
+        _check_off(Path(layer.path))
     faces = np.asarray(getattr(mesh, "faces", np.empty((0, 3))), dtype=np.int64)
     vertices = np.asarray(getattr(mesh, "vertices", np.empty((0, 3))), dtype=np.float64)
     if faces.size == 0 or vertices.size == 0:

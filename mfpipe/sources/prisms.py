@@ -10,11 +10,13 @@ from .triangles import Triangles
 
 
 def _caps(parts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Counter-clockwise triangles (T, 3, 2) of the polygons' areas and each one's part index."""
+    """Counter-clockwise triangles (T, 3, 2) of the polygons' areas and each one's part index.
+
+    Only x and y are read: a z of 3D coordinates (GeoJSON elevations) is dropped."""
     triangles, owners = [], []
     for k, polygon in enumerate(parts):
         rings = [polygon.exterior, *polygon.interiors]
-        coords = [np.asarray(ring.coords)[:-1] for ring in rings]  # drop the closing vertex
+        coords = [np.asarray(ring.coords)[:-1, :2] for ring in rings]  # drop the closing vertex
         xy = np.concatenate(coords)
         ends = np.cumsum([len(c) for c in coords]).astype(np.uint32)
         # Triangulate relative to one vertex: earcut's arithmetic then sees small numbers.

@@ -17,15 +17,28 @@ from .triangles import Triangles
 
 
 def _leaf_areas(layer: TreemapLayer, table: Table) -> np.ndarray:
-    """(L,) relative leaf areas; missing ones are 0 (not drawn, noted), negative ones an error."""
+    """(L,) relative leaf areas; missing ones are 0 (not drawn, noted), negative ones an error.
+
+    Areas are relative, so they are divided by the largest: sums over groups then stay finite
+    however large the field's values (two leaves of 1e308 would overflow float64)."""
     if layer.area is None:
         return np.ones(table.rows)
-    areas = table.numbers(layer.area)
+    areas = table.numbers(layer.area)  # finite or NaN: infinite cells are SceneErrors
     negative = np.flatnonzero(areas < 0.0)
     if len(negative):
         where = table.row_name(int(negative[0]))
         raise SceneError(f"{table.source}: area field {layer.area!r} is negative at {where}")
-    return np.nan_to_num(areas, nan=0.0)
+    areas = np.nan_to_num(areas, nan=0.0)
+    largest = float(areas.max()) if len(areas) else 0.0
+    return areas / largest if largest > 0.0 else areas
+
+
+def _tree_depths(parent: np.ndarray) -> np.ndarray:
+    """(M,) nesting depth of every node (the root 0); parents precede their children."""
+    depth = np.zeros(len(parent), np.int64)
+    for node in range(1, len(parent)):
+        depth[node] = depth[parent[node]] + 1
+    return depth
 
 
 def treemap_layer(layer: TreemapLayer) -> Triangles:
@@ -41,11 +54,25 @@ def treemap_layer(layer: TreemapLayer) -> Triangles:
     footprint = rects[:, 2:] - rects[:, :2]
     drawn = ~np.isnan(rects[:, 0]) & (footprint > 0.0).all(axis=1)
     leaf_drawn = drawn[tree.leaves]
-    if not leaf_drawn.all():
+    missing = int((areas <= 0.0).sum())  # zero, missing, or too small beside the largest
+    if missing:
         note(
-            f"{table.source}: {int((~leaf_drawn).sum())} of {len(areas)} leaves have zero "
-            "or missing area and are not drawn"
+            f"{table.source}: {missing} of {len(areas)} leaves have zero or missing area "
+            f"{layer.area!r} and are not drawn"
         )
+    squeezed = np.flatnonzero(~leaf_drawn & (areas > 0.0))
+    if len(squeezed):
+        # An area but no cell: the padding takes up to half of a small cell at every level, so
+        # deep nesting (or an area tiny beside the others) shrinks the cell to nothing.
+        deepest = int(_tree_depths(tree.parent)[tree.leaves[squeezed]].max())
+        why = (
+            f"{len(squeezed)} of {len(areas)} leaves have an area but their cells shrink to "
+            f"nothing (nested up to {deepest} levels deep with padding {layer.padding:g}, or "
+            "tiny beside the largest area); lower the padding or flatten the hierarchy"
+        )
+        if not leaf_drawn.any():
+            raise SceneError(f"{table.source}: no leaf can be drawn: {why}")
+        note(f"{table.source}: {why}; they are not drawn")
     is_group = np.ones(len(tree.parent), bool)
     is_group[tree.leaves] = False
     groups = np.flatnonzero(is_group & drawn) if layer.level_height > 0.0 else np.empty(0, int)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import shapely
-from scipy.spatial import Voronoi
+from scipy.spatial import QhullError, Voronoi
 
 from ..errors import SceneError
 from ..schemas.layers import CsvPoints, PointSource, VoronoiLayer
@@ -13,6 +13,12 @@ from .notes import note
 from .prisms import prism_triangles
 from .tabular import Table, read_csv
 from .triangles import Triangles
+
+MAX_COORDINATE = 1e80
+"""Largest |x| or |y| of a point. Qhull runs scaled, but the clipping (GEOS) squares
+coordinates in its predicates and areas: it loses cells from about 1e102, fails with topology
+errors a little above and overflows float64 near 1e154. (No renderer draws such a scene anyway:
+geometry is float32, below 3.4e38.)"""
 
 
 def _points(source: PointSource) -> tuple[np.ndarray, Table]:
@@ -29,6 +35,15 @@ def _points(source: PointSource) -> tuple[np.ndarray, Table]:
     gaps = np.flatnonzero(np.isnan(xy).any(axis=1))
     if len(gaps):
         raise SceneError(f"{table.source}: {table.row_name(int(gaps[0]))} has no x or y coordinate")
+    names = (source.x, source.y) if isinstance(source, CsvPoints) else ("x", "y")
+    for k, name in enumerate(names):
+        huge = np.flatnonzero(np.abs(xy[:, k]) > MAX_COORDINATE)
+        if len(huge):
+            raise SceneError(
+                f"{table.source}: column {name!r} of {table.row_name(int(huge[0]))} is "
+                f"{xy[huge[0], k]:g}, beyond the ±{MAX_COORDINATE:g} a Voronoi diagram can "
+                "handle in float64"
+            )
     _, first, inverse = np.unique(xy, axis=0, return_index=True, return_inverse=True)
     repeated = np.flatnonzero(first[inverse.ravel()] != np.arange(len(xy)))
     if len(repeated):
@@ -57,16 +72,35 @@ def _boundary(layer: VoronoiLayer, xy: np.ndarray) -> shapely.Geometry:
 
 
 def _cells(xy: np.ndarray, boundary: shapely.Geometry) -> np.ndarray:
-    """(N,) Voronoi cells as polygons: Qhull with four far points so every cell is bounded."""
+    """(N,) Voronoi cells as polygons: Qhull with four far points so every cell is bounded.
+
+    Qhull runs on centred coordinates scaled to the far points' reach (about ±1), so its
+    tolerances do not depend on the scene's units; an extent beyond 4 * MAX_COORDINATE (a huge
+    boundary or margin) and Qhull's own failures are SceneErrors."""
     low, high = np.array(shapely.bounds(boundary)).reshape(2, 2)
     low, high = np.minimum(low, xy.min(axis=0)), np.maximum(high, xy.max(axis=0))
-    centre, reach = (low + high) / 2, 10.0 * max(float((high - low).max()), 1.0)
-    far = centre + reach * np.array([[-1.0, -1.0], [1.0, -1.0], [1.0, 1.0], [-1.0, 1.0]])
-    diagram = Voronoi(np.vstack([xy - centre, far - centre]))  # centred: Qhull sees small numbers
+    with np.errstate(over="ignore", invalid="ignore"):
+        centre, reach = (low + high) / 2, 10.0 * max(float((high - low).max()), 1.0)
+        extent = max(float(np.abs([low, high]).max()), reach / 10.0)
+    if not extent <= 4.0 * MAX_COORDINATE:  # also NaN
+        raise SceneError(
+            f"voronoi: the points and boundary (with its margin) span [{low[0]:g}, {high[0]:g}] "
+            f"x [{low[1]:g}, {high[1]:g}], beyond the ±{4.0 * MAX_COORDINATE:g} a Voronoi "
+            "diagram can handle in float64"
+        )
+    far = np.array([[-1.0, -1.0], [1.0, -1.0], [1.0, 1.0], [-1.0, 1.0]])
+    try:
+        diagram = Voronoi(np.vstack([(xy - centre) / reach, far]))
+    except (QhullError, ValueError) as exc:
+        reason = str(exc).strip().splitlines()[0]
+        raise SceneError(
+            f"voronoi: Qhull could not compute the cells of {len(xy)} points (nearly "
+            f"coincident or collinear for their extent?): {reason}"
+        ) from exc
     regions = [diagram.regions[r] for r in diagram.point_region[: len(xy)]]
     counts = np.array([len(r) for r in regions])
     owner = np.repeat(np.arange(len(xy)), counts)
-    corners = diagram.vertices[np.concatenate(regions)] + centre
+    corners = diagram.vertices[np.concatenate(regions)] * reach + centre
     middle = np.column_stack([np.bincount(owner, corners[:, k]) for k in (0, 1)]) / counts[:, None]
     offset = corners - middle[owner]
     angle = np.arctan2(offset[:, 1], offset[:, 0])
