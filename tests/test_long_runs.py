@@ -153,10 +153,13 @@ def test_200_renders_keep_memory_and_gl_objects_bounded() -> None:
 
 
 def test_opening_and_closing_a_backend_does_not_grow(backend: str) -> None:
-    """60 open/close cycles of one backend on one small scene, after 10 to warm up: RSS grows
-    by at most 1 MiB (this isolates a per-context leak from the rest of a render)."""
+    """60 open/close cycles of one backend on one small scene, after 60 to warm up: RSS grows
+    by at most 1 MiB (this isolates a per-context leak from the rest of a render). The warm-up
+    is long because the allocator's heap settles over the first few dozen contexts (measured:
+    +400 KiB, then under 100 KiB per 60 cycles); the leak this guards against, one EGL context
+    per open, grew 41 KiB per cycle, 2.4 MiB per 60."""
     data = {**PIPELINES[0], "output": {"size": [32, 24]}}
-    for _ in range(10):
+    for _ in range(60):
         Renderer(data, backend).close()
     before, objects = rss(), len(gc.get_objects())
     for _ in range(60):
