@@ -18,21 +18,11 @@ from mfpipe.prepare import prepare_scene
 from mfpipe.schemas import Pipeline
 
 from .conftest import boxes_pipeline
+from .test_kernels import min_distance
 
 EDGE_SIZES = (1, 2, 3, 5, 7, 13, 97, 257, 1021, 4096)
 """One, two, three, primes (no square or rectangular layout fits them) and the 4096 maximum."""
 DOMAINS = {"square": kernels.square_kernel, "disc": kernels.disc_kernel}
-
-
-def min_distance(points: np.ndarray) -> float:
-    """Smallest pairwise distance of a (k >= 2, 2) set, brute force in row blocks."""
-    best = math.inf
-    for start in range(0, len(points), 512):
-        block = points[start : start + 512]
-        squared = np.sum((block[:, None, :] - points[None, :, :]) ** 2, axis=-1)
-        squared[np.arange(len(block)), np.arange(start, start + len(block))] = math.inf
-        best = min(best, float(squared.min()))
-    return math.sqrt(best)
 
 
 @pytest.mark.parametrize("n", EDGE_SIZES)
