@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import os
 
+import numpy as np
 import pytest
 
 from mfpipe import backends
@@ -61,3 +62,17 @@ def small_pipeline() -> dict:
             {"x": 0.3, "y": 1.8, "width": 2, "depth": 0.8, "height": 0.5, "color": "#7570b3"},
         ]
     )
+
+
+def ground_hits(camera, size: tuple[int, int], ground_z: float) -> np.ndarray:
+    """(H, W, 3) local points where the pixel centres' unjittered rays meet the plane z =
+    ground_z, top row first (a float64 ray cast to check rendered pixels against)."""
+    width, height = size
+    tan_half = np.tan(np.radians(camera.fov) / 2)
+    xs = ((np.arange(width) + 0.5) / width * 2 - 1) * tan_half * width / height
+    ys = ((np.arange(height) + 0.5) / height * 2 - 1) * tan_half
+    dx, dy = np.meshgrid(xs, ys[::-1])
+    rotation, translation = camera.view[:3, :3], camera.view[:3, 3]
+    eye = -rotation.T @ translation
+    direction = np.stack([dx, dy, -np.ones_like(dx)], axis=-1) @ rotation
+    return eye + ((ground_z - eye[2]) / direction[..., 2])[..., None] * direction

@@ -20,7 +20,7 @@ import mfpipe
 from mfpipe import plan as planner
 from mfpipe.schemas import srgb_to_linear
 
-from .conftest import boxes_pipeline
+from .conftest import boxes_pipeline, ground_hits
 
 SIZE = (96, 72)
 GROUND = "#d0d0d0"
@@ -67,17 +67,8 @@ def shadow_pipeline(
 
 def ground_points(renderer: mfpipe.Renderer) -> np.ndarray:
     """(H, W, 3) local points where the pixel centres' rays meet the ground, top row first."""
-    camera = renderer.plan.camera
-    width, height = SIZE
-    tan_half = np.tan(np.radians(camera.fov) / 2)
-    xs = ((np.arange(width) + 0.5) / width * 2 - 1) * tan_half * width / height
-    ys = ((np.arange(height) + 0.5) / height * 2 - 1) * tan_half
-    dx, dy = np.meshgrid(xs, ys[::-1])
-    rotation, translation = camera.view[:3, :3], camera.view[:3, 3]
-    eye = -rotation.T @ translation
-    direction = np.stack([dx, dy, -np.ones_like(dx)], axis=-1) @ rotation
     ground_z = float(renderer.scene.positions[-1, 0, 2])
-    return eye + ((ground_z - eye[2]) / direction[..., 2])[..., None] * direction
+    return ground_hits(renderer.plan.camera, SIZE, ground_z)
 
 
 def occluded(points: np.ndarray, light: np.ndarray, boxes: list[tuple]) -> np.ndarray:

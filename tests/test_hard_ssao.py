@@ -13,7 +13,7 @@ import pytest
 
 import mfpipe
 
-from .conftest import boxes_pipeline
+from .conftest import boxes_pipeline, ground_hits
 
 SIZE = (64, 48)
 FRAMES = 4
@@ -127,15 +127,7 @@ def test_ssao_draws_no_halo_across_depth_discontinuities(backend: str, planes: d
             ground = renderer.image("albedo")[..., 1] > 0.5
         camera, origin = renderer.plan.camera, renderer.scene.origin
         ground_z = float(renderer.scene.positions[-1, 0, 2])
-    width, height = SIZE
-    tan_half = np.tan(np.radians(camera.fov) / 2)
-    xs = ((np.arange(width) + 0.5) / width * 2 - 1) * tan_half * width / height
-    ys = ((np.arange(height) + 0.5) / height * 2 - 1) * tan_half
-    dx, dy = np.meshgrid(xs, ys[::-1])
-    rotation, translation = camera.view[:3, :3], camera.view[:3, 3]
-    eye = -rotation.T @ translation
-    direction = np.stack([dx, dy, -np.ones_like(dx)], axis=-1) @ rotation
-    point = eye + ((ground_z - eye[2]) / direction[..., 2])[..., None] * direction
+    point = ground_hits(camera, SIZE, ground_z)
     distance = np.full(SIZE[::-1], np.inf)
     for post in POSTS:
         lo = np.array([post["x"], post["y"], 0.0]) - origin
