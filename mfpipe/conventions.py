@@ -26,10 +26,12 @@ Shadow test
 SSAO (``ssao``), see :func:`ssao_reference`
     Alchemy ambient obscurance with the frame's m spiral samples (angle_j, alpha_j).
 Accumulation
-    ``acc_i = acc_{i-1} + (IF_i - acc_{i-1}) * w_i`` with ``w_i = 1 / (i + 1)``, in float32, then
-    stored: rgba32f as is; rgba16f rounded to nearest even half; rgba8 as
-    ``floor(v * 255 + 0.5) / 255`` (nearest) or ``floor(v * 255 + u) / 255`` with
-    ``u = noise_unit(x, y, i, seed)`` (stochastic), clamped to [0, 1].
+    ``w_i = float32(1 / (i + 1))``; frame 0 (w = 1) replaces: ``v = IF_0`` (and r = 0). rgba32f
+    is compensated, see :func:`compensated_blend`: the multi-frame is acc plus a float32
+    residual r that holds what rounding took from acc. rgba16f and rgba8 store
+    ``v = acc_{i-1} + (IF_i - acc_{i-1}) * w_i`` (float32): rgba16f rounded to nearest even
+    half; rgba8 as ``floor(v * 255 + 0.5) / 255`` (nearest) or ``floor(v * 255 + u) / 255``
+    with ``u = noise_unit(x, y, i, seed)`` (stochastic), clamped to [0, 1].
 """
 
 from __future__ import annotations
@@ -186,3 +188,24 @@ def quantize(values: np.ndarray, fmt: str) -> np.ndarray:
     if fmt == "rgba16f":
         return values.astype(np.float16).astype(np.float32)
     return values
+
+
+def compensated_blend(
+    acc: np.ndarray, residual: np.ndarray, frame: np.ndarray, weight: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """One rgba32f accumulation step, float32: the new (acc, residual), acc + r the running mean.
+
+    ``y = r + ((IF - acc) - r) * w`` is the step of the mean acc + r; Knuth's TwoSum
+    ``s = acc + y; t = s - acc; r' = (acc - (s - t)) + (y - t)`` keeps acc' + r' = acc + y
+    exactly, so rounding no longer builds up over long runs (plain float32 drifts by up to
+    2^-26 n). Every operation is rounded on its own (no fused multiply-add, no reordering).
+    """
+    f32 = np.float32
+    acc, residual, frame = (np.asarray(a, f32) for a in (acc, residual, frame))
+    w = f32(weight)
+    if w == 1.0:
+        return frame.copy(), np.zeros_like(frame)
+    y = residual + ((frame - acc) - residual) * w
+    s = acc + y
+    t = s - acc
+    return s, (acc - (s - t)) + (y - t)

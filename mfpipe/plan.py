@@ -27,18 +27,8 @@ STREAMS = {"aa": 0, "dof": 1, "light": 2}
 TYPICAL_DIFFERENCE = 0.1
 """A frame-to-frame difference (AA edge, penumbra, AO noise) the format must keep resolving."""
 
-HALF_STEP = {"rgba8": 0.5 / 255.0, "rgba16f": 2.0**-12, "rgba32f": 2.0**-25}
+HALF_STEP = {"rgba8": 0.5 / 255.0, "rgba16f": 2.0**-12}
 """Half the storage step just below 1.0: an update smaller than this rounds away (nearest)."""
-
-
-FLOAT32_DRIFT_FRAMES = int(HALF_STEP["rgba8"] / 2.0**-26)
-"""Frames after which float32 rounding may have moved the running mean by half an 8-bit step.
-
-Each frame rounds acc + (IF - acc) / (i + 1) by up to 2^-25 (values under 1), later frames damp
-that by (i + 1) / n, so the drift is at most 2^-26 n; for slowly varying pixels (penumbrae,
-ramps) it comes close (measured 0.74 x the bound at 65 536 frames), for noisy ones it stays far
-under it. 131 586 frames: 0.5 / 255 of drift.
-"""
 
 
 def resolvable_frames(fmt: str, rounding: str) -> int | None:
@@ -48,9 +38,9 @@ def resolvable_frames(fmt: str, rounding: str) -> int | None:
     is not over half a storage step: the last frame count that resolves it is the largest n
     with TYPICAL_DIFFERENCE / n > HALF_STEP (rgba8: 0.1 / 51 is exactly half a step, a tie
     float32 rounding loses, so 50; rgba16f: 409). Stochastic rounding keeps the expected value
-    and never stalls.
+    and never stalls, and neither does rgba32f, whose residual keeps what rounding takes.
     """
-    if rounding == "stochastic":
+    if rounding == "stochastic" or fmt == "rgba32f":
         return None
     return math.ceil(TYPICAL_DIFFERENCE / HALF_STEP[fmt] - 1e-9) - 1
 
@@ -383,13 +373,6 @@ def make_plan(pipeline: Pipeline, scene: PreparedScene, frames: int | None = Non
             f"rounding stops resolving a {TYPICAL_DIFFERENCE} difference after about "
             f"{limit} frames; frames beyond that add little (use rgba32f, or stochastic "
             f"rounding for rgba8)"
-        )
-        warnings.warn(message, stacklevel=2)
-        notes.append(message)
-    if pipeline.accumulation.format == "rgba32f" and n > FLOAT32_DRIFT_FRAMES:
-        message = (
-            f"rgba32f rounding may move the running mean by up to half an 8-bit step after "
-            f"about {FLOAT32_DRIFT_FRAMES} frames; more frames may not improve the image"
         )
         warnings.warn(message, stacklevel=2)
         notes.append(message)

@@ -26,7 +26,7 @@ from .schemas import DepthOfField, Pipeline
 
 REFERENCE_FRAMES = 1024
 SUPERSAMPLING = 8
-VERSION = "3"
+VERSION = "4"
 """Bump when the renderers change in a way that changes references."""
 
 

@@ -17,7 +17,9 @@ class Accumulation(Strict):
     """The accumulation buffer's storage format and how values are rounded into it."""
 
     format: Literal["rgba8", "rgba16f", "rgba32f"] = Field(
-        "rgba32f", description="Storage of the multi-frame: 8-bit unorm, half or single float."
+        "rgba32f",
+        description="Storage of the multi-frame: 8-bit unorm, half, or single float with a "
+        "float32 rounding residual (compensated: no drift over long runs).",
     )
     rounding: Literal["nearest", "stochastic"] = Field(
         "nearest",

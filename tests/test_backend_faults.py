@@ -1,4 +1,4 @@
-"""Backend faults: no EGL, no OpenGL 3.3, a missing warp device, sizes beyond the GL limits or
+"""Backend faults: no EGL, an old OpenGL, a missing warp device, sizes beyond the GL limits or
 the memory: a clear error before any work, naming the limit; `mfpipe backends` says why."""
 
 from __future__ import annotations
@@ -120,31 +120,32 @@ def test_failing_context_creation_is_reported_in_process(gl_probe, monkeypatch) 
 
 
 class _OldContext:
-    """A stand-in for a context of a driver that offers only OpenGL 3.2."""
+    """A stand-in for a context of a driver that offers only OpenGL 3.3."""
 
-    version_code = 320
-    info: ClassVar[dict[str, str]] = {"GL_RENDERER": "FakeGL 3.2"}
+    version_code = 330
+    info: ClassVar[dict[str, str]] = {"GL_RENDERER": "FakeGL 3.3"}
 
     def release(self) -> None:
         """Nothing to release."""
 
 
-def test_opengl_below_3_3_is_named_in_process(gl_probe, monkeypatch) -> None:
-    """A driver whose context is OpenGL 3.2 (simulated): unavailable, the reason names the
-    version found and the 3.3 needed."""
+def test_old_opengl_is_named_in_process(gl_probe, monkeypatch) -> None:
+    """A driver whose context is OpenGL 3.3 (simulated): unavailable, the reason names the
+    version found and the one needed."""
     monkeypatch.setattr(gl_probe, "create_context", _OldContext)
     (state,) = backends.status(["moderngl"])
     assert not state.available
-    assert "OpenGL 3.2 found, 3.3 core needed (FakeGL 3.2)" in state.reason
+    assert f"OpenGL 3.3 found, {gl_probe._REQUIRED} core needed (FakeGL 3.3)" in state.reason
 
 
-def test_opengl_below_3_3_is_named_by_a_real_driver(tmp_path: Path) -> None:
-    """Mesa told to offer OpenGL 3.2 only (a real child process): moderngl is unavailable and
-    its reason says that OpenGL 3.3 is needed."""
-    listed = mfpipe("backends", env={"MESA_GL_VERSION_OVERRIDE": "3.2"})
+def test_old_opengl_is_named_by_a_real_driver(gl_probe, tmp_path: Path) -> None:
+    """Mesa told to offer OpenGL 3.3 only (a real child process): moderngl is unavailable and
+    its reason names the version offered and the one needed."""
+    listed = mfpipe("backends", env={"MESA_GL_VERSION_OVERRIDE": "3.3"})
     states = {line.split()[0]: line for line in listed.stdout.splitlines()}
     assert states["moderngl"].split()[1] == "no"
-    assert "3.3" in states["moderngl"], states["moderngl"]
+    assert f"OpenGL >= {gl_probe._REQUIRED} core" in states["moderngl"], states["moderngl"]
+    assert "offers OpenGL 3.3" in states["moderngl"], states["moderngl"]
 
 
 def test_missing_warp_device_is_named_with_the_devices_there(tmp_path: Path) -> None:

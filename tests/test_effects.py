@@ -311,8 +311,10 @@ def test_accumulation_stores_exactly_the_conventions_rounding(
 ) -> None:
     """Every stored value equals the conventions' rounding of the float32 blend, bit for bit.
 
-    After each frame, acc_i must equal round(acc_{i-1} + (IF_i - acc_{i-1}) * w_i) computed in
-    numpy from the read-back IF and previous multi-frame: rgba16f as numpy's float16 cast
+    After each frame, acc_i must equal what numpy computes from the read-back IF and previous
+    multi-frame: rgba32f conventions.compensated_blend (its residual followed in numpy from 0:
+    equal inputs give equal residuals), the others round(acc_{i-1} + (IF_i - acc_{i-1}) * w_i),
+    frame 0 round(IF_0): rgba16f as numpy's float16 cast
     (IEEE round to nearest even; Mesa llvmpipe's own float32 -> half store truncates, so a
     backend that relies on the driver fails here), rgba8 as floor(v * 255 + u) / 255 clamped,
     u = 0.5 or the shared noise of (x, y from the bottom row, frame, seed).
@@ -328,13 +330,16 @@ def test_accumulation_stores_exactly_the_conventions_rounding(
     with mfpipe.Renderer(pipeline, backend=backend) as renderer:
         width, height = renderer.plan.size
         ys, xs = np.mgrid[0:height, 0:width]
-        previous = np.zeros((height, width, 4), np.float32)
+        previous = residual = np.zeros((height, width, 4), np.float32)
         for i in range(renderer.frames):
             renderer.step(1)
             frame = renderer.image("frame")[::-1]
             stored = renderer.image()[::-1]
-            blend = previous + (frame - previous) * np.float32(1.0 / (i + 1))
-            if stochastic:
+            blend = previous + (frame - previous) * np.float32(1.0 / (i + 1)) if i else frame
+            if fmt == "rgba32f":
+                expected, residual = cv.compensated_blend(previous, residual, frame, 1 / (i + 1))
+                assert i < 2 or np.any(residual != 0), "the residual must be in use"
+            elif stochastic:
                 u = cv.noise_unit(xs, ys, i, accumulation["seed"])[..., None]
                 steps = np.floor(np.clip(blend, 0, 1) * np.float32(255.0) + u)
                 expected = (np.minimum(steps, 255) / np.float32(255.0)).astype(np.float32)
@@ -342,6 +347,32 @@ def test_accumulation_stores_exactly_the_conventions_rounding(
                 expected = cv.quantize(blend, fmt)
             assert np.array_equal(stored, expected), f"frame {i}"
             previous = stored
+
+
+@pytest.mark.parametrize(
+    "accumulation",
+    [{"format": "rgba32f"}, {"format": "rgba16f"},
+     {"format": "rgba8", "rounding": "stochastic", "seed": 3}],
+    ids=["rgba32f", "rgba16f", "rgba8-stochastic"],
+)
+def test_restart_gives_the_fresh_multi_frame_bit_for_bit(backend: str, accumulation: dict) -> None:
+    """After restart() the targets still hold the old multi-frame: frame 0 must replace it.
+
+    acc + (IF - acc) * 1 is not IF in floating point (IF - acc rounds), and a stale rgba32f
+    residual would carry the old run into the new one; frame 0 therefore stores round(IF_0)
+    and zeroes the residual. Restarted after 3 of 6 frames, the run must equal a fresh one.
+    """
+    pipeline = boxes_pipeline(SCENE_BOXES, effects=ALL_EFFECTS, frames=6,
+                              output={"size": [64, 48]}, accumulation=accumulation)
+    fresh = mfpipe.render(pipeline, backend=backend).image
+    with mfpipe.Renderer(pipeline, backend=backend) as renderer:
+        renderer.step(3)
+        old = renderer.image()
+        renderer.restart()
+        renderer.run()
+        again = renderer.image()
+    assert not np.array_equal(old, fresh)
+    assert np.array_equal(again, fresh)
 
 
 def test_shading_follows_the_conventions_formula(backend: str) -> None:

@@ -15,8 +15,6 @@ import pytest
 import mfpipe
 from mfpipe import conventions as cv
 from mfpipe.plan import (
-    FLOAT32_DRIFT_FRAMES,
-    HALF_STEP,
     TYPICAL_DIFFERENCE,
     make_plan,
     resolvable_frames,
@@ -101,7 +99,7 @@ def test_nearest_rounding_stalls_before_the_planned_limit(
     rgba8, 369 for rgba16f), always before the planner's limit (50, 409), which is why the
     planner warns above it. It must not stall much earlier either: edge pixels near half
     coverage move by about 0.045 / (i + 1), resolved until about half the limit (the bound
-    asks for a quarter). The float32 blend of the same IFs (what rgba32f stores) keeps
+    asks for a quarter). The unrounded float32 blend of the same IFs keeps
     changing after the limit, so the IFs do vary there.
     """
     limit = resolvable_frames(fmt, "nearest")
@@ -240,66 +238,80 @@ def test_constant_image_accumulates_to_itself_in_every_format(
 
 LONG_FRAMES = 16384
 """Frames of the long float32 run on a backend (measured: 5 s on moderngl, 27 s on warp-cpu)."""
+COMPENSATED_BOUND = 2.0**-25 + 2.0**-22
+"""The most rounding can move a compensated running mean under 1 from the exact one, any n.
+
+acc + r holds the mean of the float32 steps exactly (TwoSum); each step's y has four
+roundings (IF - acc, minus r, times w_i, plus r) and w_i one, each within 2^-24 of a term no
+larger than |IF - acc| w_i < w_i; later frames damp a frame-i error by (i + 1) / n, so they add
+up to 2^-22 at most. Storing acc drops r: half an ulp, 2^-25 below 1.
+"""
 
 
-def drift_bound(frames: int) -> float:
-    """2^-26 (n + 1) + 2^-22: the most float32 rounding can move a running mean under 1.
+def plain_drift_bound(frames: int) -> float:
+    """2^-26 (n + 1) + 2^-22: how far the plain float32 blend float32_blend can drift.
 
     Step i rounds acc + u (u = (IF - acc) * w_i) by at most half an ulp, 2^-25 below 1, and
-    later frames damp a frame-i error by (i + 1) / n: at most 2^-25 (n + 1) / 2 in all. The
-    subtraction, the product and w_i add at most 3 x 2^-24 |IF - acc| w_i per step, damped
-    the same way: under 2^-22 in all, whatever n.
+    later frames damp a frame-i error by (i + 1) / n: at most 2^-25 (n + 1) / 2 in all, which
+    slowly varying pixels come close to (their errors round alike for long runs of frames).
     """
     return 2.0**-26 * (frames + 1) + 2.0**-22
 
 
-def test_rgba32f_follows_the_float32_formula_over_a_long_run(backend: str) -> None:
-    """The backend's rgba32f MF after 16 384 frames vs the numpy float32 formula and the mean.
+def test_rgba32f_follows_the_compensated_formula_over_a_long_run(backend: str) -> None:
+    """The backend's rgba32f MF after 16 384 frames vs compensated_blend and the exact mean.
 
     Anti-aliased edges through a 4 x 4 image make the IFs vary (pixels flip between 0.5 and
-    0.59). The backend must store exactly acc + (IF - acc) * float32(w_i) computed in numpy
-    from the read-back IFs (bit for bit: no fused multiply-add, no other order), and that
-    stays within drift_bound(16384) = 2.4e-4 of the float64 mean of the same IFs.
-    test_float32_formula_does_not_drift_over_65536_frames takes the formula to 65 536 frames.
+    0.59). The backend must store exactly what conventions.compensated_blend computes in numpy
+    from the read-back IFs (bit for bit: no fused multiply-add, no other order), and that must
+    stay within COMPENSATED_BOUND = 2.7e-7 of the float64 mean of the same IFs. The plain
+    float32 blend of the same IFs, what rgba32f stored before, drifts over 100 times further
+    (bound plain_drift_bound(16384) = 2.4e-4; measured 1.7e-4).
     """
     pipeline = flat_pipeline(
         (4, 4), LONG_FRAMES, {"format": "rgba32f"}, [(0.3, 1.1)], (1.0, 0.35, 0.0)
     )
     with mfpipe.Renderer(pipeline, backend=backend) as renderer:
-        acc = np.zeros((4, 4, 4), np.float32)
+        acc = residual = plain = np.zeros((4, 4, 4), np.float32)
         total = np.zeros((4, 4, 4), np.float64)
         for i in range(LONG_FRAMES):
             renderer.step(1)
             frame = renderer.image("frame")
-            acc = float32_blend(acc, frame, i)
+            acc, residual = cv.compensated_blend(acc, residual, frame, 1.0 / (i + 1))
+            plain = float32_blend(plain, frame, i)
             total += frame
         stored = renderer.image()
-    drift = float(np.abs(stored - total / LONG_FRAMES).max())
-    print(f"rgba32f {LONG_FRAMES} frames on {backend}: max |MF - float64 mean| {drift:.2e}")
+    mean = total / LONG_FRAMES
+    drift = float(np.abs(stored - mean).max())
+    plain_drift = float(np.abs(plain - mean).max())
+    print(
+        f"rgba32f {LONG_FRAMES} frames on {backend}: max |MF - float64 mean| {drift:.2e}; "
+        f"plain float32 blend {plain_drift:.2e}"
+    )
     assert np.array_equal(stored, acc)
     assert len(np.unique(total[..., 0])) > 2, "the IFs must vary"
-    assert drift < drift_bound(LONG_FRAMES)
+    assert drift < COMPENSATED_BOUND
+    assert 100 * drift < plain_drift < plain_drift_bound(LONG_FRAMES)
 
 
-def test_float32_formula_drift_over_65536_frames_stays_under_half_an_8bit_step() -> None:
-    """max |acc - float64 mean| of the conventions' float32 blend over 65 536 frames.
+def test_compensated_accumulation_does_not_drift_over_65536_frames() -> None:
+    """max |acc - float64 mean| of compensated_blend over 65 536 frames, against the plain blend.
 
     The formula the backends compute bit for bit (previous test), run where the backends cannot
     within the test budget (65 536 frames take 20 s on moderngl and 110 s on warp-cpu). Pixel
     groups see flips between two levels (edges), slow ramps (a penumbra converging) and white
-    noise, all under 1. Each must stay within drift_bound(65536) = 9.8e-4, under half an 8-bit
-    step; the planner warns beyond FLOAT32_DRIFT_FRAMES, where that no longer holds. Measured:
-    the errors of slowly varying pixels round alike for long runs of frames and come close to
-    the bound (ramps 7.2e-4, flips 3.7e-4), noise stays far under it (8e-6); a compensated
-    accumulator (acc plus its rounding residual) would keep all three near 3e-8.
+    noise, all under 1. Each must stay within COMPENSATED_BOUND (2.7e-7, whatever n), and acc + r
+    within COMPENSATED_BOUND - 2^-25 (the stored acc only adds its last rounding). Measured:
+    stored 3.0e-8 (that last rounding), acc + r 3.5e-9. The plain float32 blend drifts almost
+    linearly for slowly varying pixels (ramps 7.2e-4, flips 3.7e-4, noise 7.8e-6; bound
+    plain_drift_bound(65536) = 9.8e-4, a quarter of an 8-bit step); a float32 sum as well.
     """
     frames, group = 65536, 128
     rng = np.random.default_rng(7)
     p = rng.uniform(0.0, 1.0, group)
     low = rng.uniform(0.0, 0.5, group).astype(np.float32)
     high = (low + rng.uniform(0.0, 0.5, group)).astype(np.float32)
-    acc = np.zeros((3, group), np.float32)
-    naive = np.zeros((3, group), np.float32)
+    acc = residual = plain = naive = np.zeros((3, group), np.float32)
     total = np.zeros((3, group), np.float64)
     for i in range(frames):
         frame = np.stack(
@@ -309,18 +321,24 @@ def test_float32_formula_drift_over_65536_frames_stays_under_half_an_8bit_step()
                 rng.random(group, dtype=np.float32),
             ]
         )
-        acc = float32_blend(acc, frame, i)
-        naive += frame
+        acc, residual = cv.compensated_blend(acc, residual, frame, 1.0 / (i + 1))
+        plain = float32_blend(plain, frame, i)
+        naive = naive + frame
         total += frame
     mean = total / frames
     drift = np.abs(acc - mean).max(axis=1)
+    held = np.abs(acc.astype(np.float64) + residual - mean).max(axis=1)
+    plain_drift = np.abs(plain - mean).max(axis=1)
     naive_drift = float(np.abs(naive / np.float32(frames) - mean).max())
     print(
-        f"float32 blend, {frames} frames: drift (flips, ramps, noise) "
-        f"{', '.join(f'{d:.2e}' for d in drift)}; float32 sum {naive_drift:.2e}"
+        f"{frames} frames (flips, ramps, noise): compensated "
+        f"{', '.join(f'{d:.2e}' for d in drift)} (acc + r {held.max():.2e}); plain blend "
+        f"{', '.join(f'{d:.2e}' for d in plain_drift)}; float32 sum {naive_drift:.2e}"
     )
-    assert np.all(drift < drift_bound(frames))
-    assert drift_bound(frames) < HALF_STEP["rgba8"]
+    assert np.all(drift < COMPENSATED_BOUND)
+    assert np.all(held < COMPENSATED_BOUND - 2.0**-25)
+    assert np.all(plain_drift < plain_drift_bound(frames))
+    assert plain_drift[1] > 1000 * drift[1], "slow ramps show what compensation removes"
 
 
 @pytest.mark.parametrize("fmt", ["rgba8", "rgba16f"])
@@ -348,20 +366,18 @@ def test_planner_limits_are_where_a_typical_update_rounds_away(fmt: str) -> None
     assert not np.all(changes(limit))
 
 
-def test_planner_warns_where_float32_drift_can_reach_half_an_8bit_step() -> None:
-    """FLOAT32_DRIFT_FRAMES is where drift_bound reaches 0.5 / 255; the planner warns past it."""
-    assert drift_bound(FLOAT32_DRIFT_FRAMES - 1) < HALF_STEP["rgba8"] * 1.001
-    assert drift_bound(FLOAT32_DRIFT_FRAMES + 1) > HALF_STEP["rgba8"]
+def test_planner_never_warns_about_long_rgba32f_runs() -> None:
+    """rgba32f does not stall or drift (previous tests): a million frames plan without a note."""
     pipeline = Pipeline.model_validate(
         boxes_pipeline(
             [{"x": 0, "y": 0, "width": 1, "depth": 1, "height": 1}],
             effects=[{"type": "ssao", "samples_per_frame": 1}],
-            frames=FLOAT32_DRIFT_FRAMES + 1,
+            frames=1_000_000,
         )
     )
-    scene = prepare_scene(pipeline.scene)
-    with pytest.warns(UserWarning, match=f"after about {FLOAT32_DRIFT_FRAMES} frames"):
-        make_plan(pipeline, scene)
+    assert resolvable_frames("rgba32f", "nearest") is None
     with warnings.catch_warnings():
         warnings.simplefilter("error")
-        make_plan(pipeline, scene, frames=FLOAT32_DRIFT_FRAMES)
+        plan = make_plan(pipeline, prepare_scene(pipeline.scene))
+    assert plan.frames == 1_000_000
+    assert plan.notes == ()

@@ -1,4 +1,4 @@
-"""The moderngl backend: the plan's passes in GLSL 330 on a headless EGL context."""
+"""The moderngl backend: the plan's passes in GLSL on a headless EGL context."""
 
 from .backend import ModernGLBackend
 

@@ -1,4 +1,6 @@
-"""The accumulate pass: acc += (IF - acc) * weight into ping-pong targets of the plan's format."""
+"""The accumulate pass: acc += (IF - acc) * weight into ping-pong targets of the plan's format.
+
+rgba32f targets have a second rgba32f attachment, the compensated sum's rounding residual."""
 
 from __future__ import annotations
 
@@ -25,9 +27,15 @@ class AccumulatePass:
         self.program = res.program("fullscreen.vert.glsl", "accumulate.frag.glsl", defines)
         self.program["frame_map"] = 0
         self.program["acc_map"] = 1
+        self.compensated = fmt == "rgba32f"
+        if self.compensated:
+            self.program["residual_map"] = 2
         self.vao = res.vertex_array(self.program, [])
         self.targets = [res.texture(size, 4, dtype) for _ in range(2)]
-        self.framebuffers = [res.framebuffer([t]) for t in self.targets]
+        self.residuals = [res.texture(size, 4, "f4") for _ in range(2)] if self.compensated else []
+        self.framebuffers = [
+            res.framebuffer([t, *self.residuals[k : k + 1]]) for k, t in enumerate(self.targets)
+        ]
         for framebuffer in self.framebuffers:
             framebuffer.clear(0.0, 0.0, 0.0, 0.0)
         self.current = 0
@@ -45,6 +53,8 @@ class AccumulatePass:
             program["noise_base"].value = (frame * 26699 + seed * 104729) % (1 << 32)
         self.shade.frame.use(0)
         self.result.use(1)
+        if self.compensated:
+            self.residuals[self.current].use(2)
         self.current = 1 - self.current
         self.framebuffers[self.current].use()
         self.ctx.enable_only(moderngl.NOTHING)

@@ -1,4 +1,4 @@
-"""ModernGLBackend: the plan's passes as OpenGL 3.3 core programs on a headless EGL context."""
+"""ModernGLBackend: the plan's passes as OpenGL 4 core programs on a headless EGL context."""
 
 from __future__ import annotations
 
@@ -53,7 +53,7 @@ class ModernGLBackend(Backend):
 
     @classmethod
     def unavailable_reason(cls, device: str | None = None) -> str | None:
-        """None if an EGL context with GL 3.3 and float targets can be made here (cached)."""
+        """None if an EGL context of the needed OpenGL with float targets can be made (cached)."""
         return unavailable_reason(device)
 
     def open(self, scene: PreparedScene, plan: Plan) -> None:

@@ -15,7 +15,9 @@ import numpy as np
 
 from ...errors import BackendUnavailable
 
-GL_VERSION_REQUIRED = 330
+GL_VERSION_REQUIRED = 400
+"""OpenGL 4.0 core: `precise` (GLSL 4.00) keeps the compensated accumulation's roundings."""
+_REQUIRED = f"{GL_VERSION_REQUIRED // 100}.{GL_VERSION_REQUIRED % 100 // 10}"
 INSTALL_HINT = (
     "install an EGL driver: on Debian/Ubuntu `apt-get install libegl1 libgl1-mesa-dri libgbm1` "
     "(Mesa, software or GPU), or an NVIDIA driver with its EGL library"
@@ -29,7 +31,7 @@ T = TypeVar("T")
 
 
 def create_context() -> moderngl.Context:
-    """A new standalone OpenGL >= 3.3 core context on the default EGL display."""
+    """A new standalone OpenGL core context of at least GL_VERSION_REQUIRED (default display)."""
     return moderngl.create_context(standalone=True, backend="egl", require=GL_VERSION_REQUIRED)
 
 
@@ -55,9 +57,9 @@ def shared_context(factory: Callable[[], moderngl.Context] = create_context) -> 
 
 
 def _offered_version() -> str | None:
-    """GL_VERSION and GL_RENDERER of a context made without requiring 3.3, if one can be made
-    and is below 3.3 (None otherwise: then the version is not why 3.3 failed)."""
-    for require in (320, 100):
+    """GL_VERSION and GL_RENDERER of a context made with a lower requirement, if one can be made
+    and is below the required version (None otherwise: then the version is not why it failed)."""
+    for require in (330, 100):
         try:
             ctx = moderngl.create_context(standalone=True, backend="egl", require=require)
         except Exception:
@@ -80,16 +82,17 @@ def _probe() -> str | None:
         ctx = create_context()
     except Exception as exc:
         offered = _offered_version()
-        if offered is not None:  # EGL works, but not with an OpenGL 3.3 core context
+        if offered is not None:  # EGL works, but not with a new enough core context
             return (
-                f"cannot create a headless OpenGL 3.3 core context through EGL ({exc}): "
-                f"mfpipe needs OpenGL >= 3.3 core and this driver offers OpenGL {offered}; "
-                f"install a driver with OpenGL 3.3 core (Mesa, or a GPU vendor's); {INSTALL_HINT}"
+                f"cannot create a headless OpenGL {_REQUIRED} core context through EGL ({exc}): "
+                f"mfpipe needs OpenGL >= {_REQUIRED} core and this driver offers OpenGL "
+                f"{offered}; install a driver with OpenGL {_REQUIRED} core (Mesa, or a GPU "
+                f"vendor's); {INSTALL_HINT}"
             )
         return f"cannot create a headless OpenGL context through EGL ({exc}); {INSTALL_HINT}"
     try:
         if ctx.version_code < GL_VERSION_REQUIRED:
-            return (f"OpenGL {ctx.version_code / 100:.1f} found, 3.3 core needed "
+            return (f"OpenGL {ctx.version_code / 100:.1f} found, {_REQUIRED} core needed "
                     f"({ctx.info['GL_RENDERER']}); {INSTALL_HINT}")
         for dtype in ("f4", "f2"):
             texture = ctx.texture((4, 4), 4, dtype=dtype)

@@ -1,10 +1,11 @@
-"""The accumulate pass: acc += (IF - acc) * weight in float32, stored in the plan's format.
+"""The accumulate pass, float32, stored in the plan's format; frame 0 (weight 1) replaces.
 
-Storage per mfpipe.conventions: rgba32f as is; rgba16f rounded to the nearest-even half (warp's
-float16 conversion, which rounds as numpy's astype(float16) does); rgba8 as
-min(floor(clamp(v, 0, 1) * 255 + u), 255) / 255 with u = 0.5 (nearest) or
-u = noise(x, y, frame, seed) (stochastic), with the shared integer hash and window pixel (x, y),
-y from the bottom row.
+Storage per mfpipe.conventions: rgba32f compensated, acc plus a rounding residual updated with
+TwoSum (conventions.compensated_blend); otherwise v = acc + (IF - acc) * weight, rgba16f
+rounded to the nearest-even half (warp's float16 conversion, which rounds as numpy's
+astype(float16) does), rgba8 as min(floor(clamp(v, 0, 1) * 255 + u), 255) / 255 with u = 0.5
+(nearest) or u = noise(x, y, frame, seed) (stochastic), with the shared integer hash and window
+pixel (x, y), y from the bottom row.
 """
 
 from __future__ import annotations
@@ -36,11 +37,20 @@ def noise_unit(x: int, y: int, base: wp.uint32) -> float:
 
 @wp.kernel
 def accumulate32(frame: wp.array(dtype=wp.vec4), weight: float, acc: wp.array(dtype=wp.vec4),
-                 start: int):
-    """acc = acc + (IF - acc) * weight, float32."""
+                 residual: wp.array(dtype=wp.vec4), start: int):
+    """conventions.compensated_blend: acc + residual is the running mean, float32."""
     i = wp.tid() + start
+    if weight == 1.0:
+        acc[i] = frame[i]
+        residual[i] = wp.vec4(0.0)
+        return
     previous = acc[i]
-    acc[i] = previous + (frame[i] - previous) * weight
+    r = residual[i]
+    y = r + ((frame[i] - previous) - r) * weight
+    s = previous + y
+    t = s - previous
+    residual[i] = (previous - (s - t)) + (y - t)
+    acc[i] = s
 
 
 @wp.kernel
@@ -50,7 +60,9 @@ def accumulate16(frame: wp.array(dtype=wp.vec4), weight: float, acc: wp.array(dt
     i = wp.tid() + start
     stored = acc[i]
     previous = wp.vec4(float(stored[0]), float(stored[1]), float(stored[2]), float(stored[3]))
-    v = previous + (frame[i] - previous) * weight
+    v = frame[i]
+    if weight != 1.0:
+        v = previous + (frame[i] - previous) * weight
     acc[i] = wp.vec4h(wp.float16(v[0]), wp.float16(v[1]), wp.float16(v[2]), wp.float16(v[3]))
 
 
@@ -66,7 +78,9 @@ def accumulate8(frame: wp.array(dtype=wp.vec4), weight: float, stochastic: int,
         u = noise_unit(i - y * width, y, base)
     previous = wp.vec4(float(stored[0]) * UNORM8, float(stored[1]) * UNORM8,
                        float(stored[2]) * UNORM8, float(stored[3]) * UNORM8)
-    v = previous + (frame[i] - previous) * weight
+    v = frame[i]
+    if weight != 1.0:
+        v = previous + (frame[i] - previous) * weight
     out = wp.vec4ub()
     for c in range(4):
         # 255 + u rounds to 256 in float32 when u > 1 - 2^-17: the clamp keeps it at 1
@@ -89,6 +103,8 @@ class AccumulatePass:
         self.size = size
         width, height = size
         self.acc = wp.zeros(height * width, dtype=_STORAGE[fmt], device=launcher.device)
+        residual_size = height * width if fmt == "rgba32f" else 0
+        self.residual = wp.zeros(residual_size, dtype=wp.vec4, device=launcher.device)
 
     def run(self, weight: float, frame: int, seed: int) -> None:
         """Blend the IF of frame index `frame` into the multi-frame with the given weight."""
@@ -96,7 +112,7 @@ class AccumulatePass:
         w = float(np.float32(weight))
         source = self.shade.frame
         if self.format == "rgba32f":
-            self.launcher.pixels(accumulate32, height, width, [source, w, self.acc])
+            self.launcher.pixels(accumulate32, height, width, [source, w, self.acc, self.residual])
         elif self.format == "rgba16f":
             self.launcher.pixels(accumulate16, height, width, [source, w, self.acc])
         else:

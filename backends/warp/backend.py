@@ -28,7 +28,8 @@ from .shade import ShadePass
 from .shadow import ShadowPass
 from .ssao import SSAOPass
 
-_ACC_BYTES = {"rgba32f": 16, "rgba16f": 8, "rgba8": 4}
+_ACC_BYTES = {"rgba32f": 32, "rgba16f": 8, "rgba8": 4}
+"""Accumulation bytes per pixel (rgba32f: the sum and its rounding residual)."""
 _TRIANGLE_BYTES = 56 + 48
 """A ScreenTriangle and its Planes (warp structs), per triangle and raster."""
 

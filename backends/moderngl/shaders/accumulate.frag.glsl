@@ -1,20 +1,27 @@
-#version 330 core
-// acc = acc + (IF - acc) * weight in float32, then stored per mfpipe.conventions:
-//   FORMAT 32: as is.
-//   FORMAT 16: rounded here to the nearest-even half. Measured on Mesa llvmpipe 22.3: writing
-//     float32 to an rgba16f target truncates (rounds toward zero, finite overflow saturates at
-//     65504), so the shader rounds and the value it writes is exactly representable.
+#version 400 core
+// One accumulation step per mfpipe.conventions, float32; frame 0 (weight 1) replaces.
+//   FORMAT 32: compensated (conventions.compensated_blend): acc and its rounding residual, the
+//     second output, updated with TwoSum. `precise` keeps every operation rounded on its own,
+//     in the written order (no fused multiply-add, no algebra that would cancel the residual).
+//   FORMAT 16: acc + (IF - acc) * weight rounded here to the nearest-even half. Measured on
+//     Mesa llvmpipe 22.3: writing float32 to an rgba16f target truncates (rounds toward zero,
+//     finite overflow saturates at 65504), so the shader rounds and the value it writes is
+//     exactly representable.
 //   FORMAT 8: floor(clamp(v, 0, 1) * 255 + u) / 255 with u = 0.5 (nearest) or
 //     u = noise_unit(x, y, frame, seed) (STOCHASTIC 1); k / 255 converts to unorm exactly.
 
 uniform sampler2D frame_map;
 uniform sampler2D acc_map;
 uniform float weight;
+#if FORMAT == 32
+uniform sampler2D residual_map;
+layout(location = 1) precise out vec4 residual;
+#endif
 #if STOCHASTIC
 uniform uint noise_base;  // (frame * 26699 + seed * 104729) mod 2^32
 #endif
 
-out vec4 acc;
+layout(location = 0) precise out vec4 acc;
 
 #if FORMAT == 16
 float round_half(float v) {
@@ -50,11 +57,23 @@ float noise_unit(uvec2 p) {
 
 void main() {
     ivec2 pixel = ivec2(gl_FragCoord.xy);
+    vec4 frame = texelFetch(frame_map, pixel, 0);
     vec4 previous = texelFetch(acc_map, pixel, 0);
-    vec4 v = previous + (texelFetch(frame_map, pixel, 0) - previous) * weight;
 #if FORMAT == 32
-    acc = v;
-#elif FORMAT == 16
+    if (weight == 1.0) {
+        acc = frame;
+        residual = vec4(0.0);
+        return;
+    }
+    vec4 r = texelFetch(residual_map, pixel, 0);
+    precise vec4 y = r + ((frame - previous) - r) * weight;
+    precise vec4 s = previous + y;
+    precise vec4 t = s - previous;
+    residual = (previous - (s - t)) + (y - t);
+    acc = s;
+#else
+    vec4 v = weight == 1.0 ? frame : previous + (frame - previous) * weight;
+#if FORMAT == 16
     acc = vec4(round_half(v.r), round_half(v.g), round_half(v.b), round_half(v.a));
 #else
 #if STOCHASTIC
@@ -63,5 +82,6 @@ void main() {
     float u = 0.5;
 #endif
     acc = floor(clamp(v, 0.0, 1.0) * 255.0 + u) / 255.0;
+#endif
 #endif
 }
