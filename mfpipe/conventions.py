@@ -9,11 +9,15 @@ World and view
 Vertex stage (per intermediate frame i)
     ``v = V @ p``; depth of field: ``v.xy += coc_i * (v.z + focal_distance)``;
     ``c = P @ v``; anti-aliasing: ``c.xy += ndc_offset_i * c.w``.
-Viewport
-    ``x_w = (x_ndc + 1) / 2 * W``, ``y_w = (y_ndc + 1) / 2 * H``, ``z_w = (z_ndc + 1) / 2``; pixel
-    (x, y) is sampled at (x + 0.5, y + 0.5); window row 0 is the bottom row, images are returned
-    top row first. Depth test LESS, clear 1.0; counter-clockwise triangles are front faces and
-    back faces are culled; triangles are clipped against the near and far planes.
+Viewport and depth (reversed-Z)
+    ``x_w = (x_ndc + 1) / 2 * W``, ``y_w = (y_ndc + 1) / 2 * H``, ``z_w = z_ndc``; pixel (x, y)
+    is sampled at (x + 0.5, y + 0.5); window row 0 is the bottom row, images are returned top
+    row first. Projections map the near plane to z_ndc = 1 and the far plane to 0 (GL's
+    glClipControl(GL_LOWER_LEFT, GL_ZERO_TO_ONE): clipping keeps 0 <= z <= w). Depth test
+    GREATER, clear 0.0: float32 depth then resolves about 2^-24 of the view depth d at any
+    near, where GL's z_w = (z_ndc + 1) / 2 (far surfaces all next to 1) resolves 2^-24 d^2/near.
+    Counter-clockwise triangles are front faces and back faces are culled; triangles are
+    clipped against the near and far planes.
 G-buffer (per pixel, from the nearest front face)
     albedo (linear RGB), face normal n (world, unit), world position P, window depth z_w.
 Shading (``shade``)
@@ -21,8 +25,10 @@ Shading (``shade``)
     ``l_i`` the unit light direction of frame i, ``s`` in {0, 1} the shadow test, ``ao`` in [0, 1].
     Background pixels get the background colour, alpha 1.
 Shadow test
-    ``q = L_i @ [P, 1]`` (orthographic, so q.w = 1), texel ``t = floor((q.xy + 1) / 2 * S)``;
-    ``s = 1`` if t is outside the map or ``(q.z + 1) / 2 - bias <= map[t]``, else 0.
+    ``q = L_i @ [P, 1]`` (orthographic, so q.w = 1), each row summed in the order
+    ``((L[k,0] x + L[k,1] y) + L[k,2] z) + L[k,3]``, every operation rounded on its own;
+    texel ``t = floor((q.xy + 1) * 0.5 * S)``; ``s = 1`` if t is outside the map or
+    ``q.z + bias >= map[t]`` (the map holds the depth nearest the light, the largest), else 0.
 SSAO (``ssao``), see :func:`ssao_reference`
     Alchemy ambient obscurance with the frame's m spiral samples (angle_j, alpha_j).
 Accumulation
@@ -64,25 +70,33 @@ def look_at(eye: np.ndarray, target: np.ndarray, up: np.ndarray) -> np.ndarray:
 
 
 def perspective(fov_deg: float, aspect: float, near: float, far: float) -> np.ndarray:
-    """OpenGL perspective projection (z_ndc in [-1, 1]), float64."""
+    """Reversed-Z perspective projection, float64: z_ndc = near (far - d) / (d (far - near))
+    at view depth d, 1 on the near plane and 0 on the far one."""
     f = 1.0 / np.tan(np.radians(fov_deg) / 2.0)
     m = np.zeros((4, 4))
     m[0, 0] = f / aspect
     m[1, 1] = f
-    m[2, 2] = (far + near) / (near - far)
-    m[2, 3] = 2.0 * far * near / (near - far)
+    m[2, 2] = near / (far - near)
+    m[2, 3] = far * near / (far - near)
     m[3, 2] = -1.0
     return m
 
 
 def orthographic(half_width: float, half_height: float, near: float, far: float) -> np.ndarray:
-    """OpenGL orthographic projection of a view-space box, float64."""
+    """Reversed-Z orthographic projection of a view-space box, float64: z_ndc = (far - d) /
+    (far - near) at view depth d, 1 on the near plane and 0 on the far one."""
     m = np.eye(4)
     m[0, 0] = 1.0 / half_width
     m[1, 1] = 1.0 / half_height
-    m[2, 2] = -2.0 / (far - near)
-    m[2, 3] = -(far + near) / (far - near)
+    m[2, 2] = 1.0 / (far - near)
+    m[2, 3] = far / (far - near)
     return m
+
+
+def window_depth(proj: np.ndarray, view_depth: np.ndarray) -> np.ndarray:
+    """Window depth z_w = z_ndc of points at view depth d > 0 under projection proj (float64)."""
+    d = np.asarray(view_depth, np.float64)
+    return (proj[2, 2] * -d + proj[2, 3]) / (proj[3, 2] * -d + proj[3, 3])
 
 
 def orthonormal_basis(axis: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

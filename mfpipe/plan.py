@@ -230,10 +230,11 @@ def _clip_planes(cam: Camera, view: np.ndarray, scene: PreparedScene) -> tuple[f
 
     View depth is linear, so the 8 corners of the scene's bounds bound the depth of everything
     drawn (lens and sub-pixel offsets move x and y only). A given plane outside that range clips
-    nothing, and moving it onto the range changes no pixel's visibility, only the float32 depth
-    resolution, which goes as d^2 / near: a given near of 1e-5 in front of a scene 8 units away
-    resolves 0.4 units there, the fitted near about 1e-6 units. A given plane that cuts into
-    the scene, or a near plane with scene in front of and behind it, is kept as it is.
+    nothing, and moving it onto the range changes no pixel's visibility. Reversed-Z depth
+    resolves about 2^-24 of the view depth whatever near is, so this is not what keeps depth
+    resolved (far/near of 1e9 works); it keeps z_w spread over [0, 1] and the picture the same
+    for every plane that clips nothing. A given plane that cuts into the scene, or a near plane
+    with scene in front of and behind it, is kept as it is.
     """
     corners = np.array(
         [
@@ -457,7 +458,8 @@ def make_plan(pipeline: Pipeline, scene: PreparedScene, frames: int | None = Non
             (),
             ("shade",),
             ("accumulated",),
-            f"acc += (frame - acc) / (i + 1) in {pipeline.accumulation.format}",
+            f"acc += (frame - acc) / (i + 1) in {pipeline.accumulation.format}"
+            + (" (compensated)" if pipeline.accumulation.format == "rgba32f" else ""),
         )
     )
 

@@ -81,7 +81,7 @@ def test_single_frame_coverage_depth_and_normals_agree(
     """IF 0: the same pixels covered (but for a few edge pixels), the same depth and normals."""
     pipeline = stack_pipeline(small_pipeline, stack)
     a, b = (first_frame(pipeline, name) for name in both)
-    covered_a, covered_b = a["depth"] < 1.0, b["depth"] < 1.0
+    covered_a, covered_b = a["depth"] > 0.0, b["depth"] > 0.0
     assert np.mean(covered_a != covered_b) <= EDGE_SHARE
     common = covered_a & covered_b
     assert np.abs(a["depth"] - b["depth"])[common].max() <= DEPTH_TOLERANCE
@@ -129,7 +129,7 @@ def test_bad_geometry_agrees(both: tuple[str, str], name: str) -> None:
     """Clipped, behind-the-eye and shared-edge geometry: identical coverage and depth."""
     triangles, camera = SOUPS[name]
     a, b = (render_soup(backend, triangles, camera) for backend in both)
-    assert np.mean((a["depth"] < 1.0) != (b["depth"] < 1.0)) <= EDGE_SHARE
+    assert np.mean((a["depth"] > 0.0) != (b["depth"] > 0.0)) <= EDGE_SHARE
     assert np.abs(a["depth"] - b["depth"]).max() <= DEPTH_TOLERANCE
     assert np.array_equal(a["normal"], b["normal"])
 
@@ -140,7 +140,7 @@ def test_random_triangles_around_the_eye_agree(both: tuple[str, str]) -> None:
     corners = rng.uniform([-6.0, -4.0, -1.0], [6.0, 14.0, 4.0], (300, 1, 3))
     triangles = corners + rng.normal(0.0, 1.5, (300, 3, 3))
     a, b = (render_soup(backend, triangles, LOW) for backend in both)
-    assert np.mean((a["depth"] < 1.0) != (b["depth"] < 1.0)) <= EDGE_SHARE
+    assert np.mean((a["depth"] > 0.0) != (b["depth"] > 0.0)) <= EDGE_SHARE
     assert np.abs(a["depth"] - b["depth"]).max() <= DEPTH_TOLERANCE
     assert np.mean(np.any(a["albedo"] != b["albedo"], axis=-1)) <= EDGE_SHARE
 

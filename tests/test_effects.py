@@ -394,7 +394,7 @@ def test_shading_follows_the_conventions_formula(backend: str) -> None:
     lit = np.maximum(normal @ light, 0)
     expected = albedo * (np.float32(plan.light_ambient) * ao
                          + np.float32(plan.light_intensity) * lit)[..., None]
-    covered = depth < 1.0
+    covered = depth > 0.0
     expected[~covered] = plan.background
     assert np.abs(frame[..., :3] - expected).max() < 1e-6
     assert np.all(frame[..., 3] == 1.0)

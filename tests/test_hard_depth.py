@@ -1,10 +1,13 @@
-"""Hard cases of depth: far/near ratios up to 1e6, flat cells on the ground, shared faces.
+"""Hard cases of depth: far/near ratios up to 1e6 (eye outside and inside the scene), flat cells
+on the ground, shared faces.
 
-Depth is float32 window depth z_w = (z_ndc + 1) / 2 with LESS (mfpipe.conventions). Two surfaces
-a depth distance dd apart at view depth d differ by about near * dd / d^2 in z_w, and z_w has a
-step of 2^-24 near 1: a far/near ratio of 1e6 around a scene 10 units away resolves only 0.6
-units there. What keeps pictures free of z-fighting is the planner fitting the clip planes to
-the scene and prepare keeping the auto ground just under flat cells.
+Depth is reversed-Z float32 (mfpipe.conventions): z_w = near (far - d) / (d (far - near)), about
+near / d, with GREATER. Two surfaces dd apart at view depth d differ by about z_w dd / d, and
+float32 resolves 2^-24 of z_w wherever it is, so depth resolves about 2^-24 d, whatever near is.
+The GL convention z_w = (z_ndc + 1) / 2 = 1 - near / d + ... puts every far surface next to 1,
+where float32 steps are 2^-24: it resolves only 2^-24 d^2 / near, 0.6 units at d = 10 with
+near = 1e-5, and the flat cells below z-fought the ground (measured before the change: 53 % of
+a cell's pixels with the eye outside the scene, 17 % with it inside).
 """
 
 from __future__ import annotations
@@ -18,7 +21,7 @@ import mfpipe
 from mfpipe import backends, prepare
 from mfpipe import conventions as cv
 
-from .conftest import boxes_pipeline
+from .conftest import boxes_pipeline, ground_hits
 from .test_effects import polygon_coverage, window_points
 
 FLAT = {"intensity": 0.0, "ambient": 1.0}
@@ -41,17 +44,21 @@ def cell_interior(renderer: mfpipe.Renderer) -> np.ndarray:
     return inner
 
 
-def ground_wins(backend: str, camera: dict, frames: int = 16) -> tuple[int, int]:
-    """(IF pixels inside the cell that show the ground, interior pixels x frames), AA jitter."""
-    pipeline = boxes_pipeline(
+def cell_scene(camera: dict, frames: int = 16) -> dict:
+    """The flat cell and a box beside it on a green auto ground, AA jitter."""
+    return boxes_pipeline(
         [CELL, {"x": 1.2, "y": 1.2, "width": 0.6, "depth": 0.6, "height": 1.0}],
         scene={"light": FLAT, "ground": {"color": "#00ff00", "margin": 0.3}, "camera": camera},
         effects=[{"type": "antialiasing"}],
         frames=frames,
         output={"size": list(SIZE)},
     )
+
+
+def ground_wins(backend: str, camera: dict, frames: int = 16) -> tuple[int, int]:
+    """(IF pixels inside the cell that show the ground, interior pixels x frames), AA jitter."""
     wrong = total = 0
-    with mfpipe.Renderer(pipeline, backend=backend) as renderer:
+    with mfpipe.Renderer(cell_scene(camera, frames), backend=backend) as renderer:
         inner = cell_interior(renderer)
         box = window_points(
             renderer,
@@ -108,17 +115,67 @@ def test_without_the_gap_the_ground_speckles_through(
     assert wrong > total // 10
 
 
+def float32_window_depths(proj: np.ndarray, depth: np.ndarray, reversed_z: bool) -> np.ndarray:
+    """Float32 window depth of view depths d as a GPU computes it: (P22 (-d) + P23) / d, and for
+    the GL convention (z_ndc + 1) / 2 with the GL matrix of the same planes."""
+    f32 = np.float32
+    d = np.asarray(depth, f32)
+    if reversed_z:
+        return (f32(proj[2, 2]) * -d + f32(proj[2, 3])) / d
+    near, far = proj[2, 3] / proj[2, 2], proj[2, 3] / (proj[2, 2] + 1.0)
+    a, b = (far + near) / (near - far), 2.0 * far * near / (near - far)
+    return ((f32(a) * -d + f32(b)) / d + f32(1.0)) * f32(0.5)
+
+
+@pytest.mark.parametrize("ratio", [1e4, 1e6, 1e9])
+def test_float32_depth_separates_the_cell_from_the_ground_at_any_near(ratio: float) -> None:
+    """Pixels of the flat cell whose float32 depth does not beat the ground's, per convention.
+
+    The cell lies GROUND_GAP (1e-5 of the diagonal, 4e-5 here) above the ground; seen from
+    OUTSIDE (about 9 units away, rays 25 to 35 degrees down) the two hits are about 1e-4 apart
+    in view depth. With near = 100 / ratio and far = 100, reversed-Z resolves 2^-24 d = 6e-7
+    and must separate every pixel (bound 0). The GL convention resolves 2^-24 d^2 / near, 5e-4
+    even at 1e4: it ties or inverts the two in (measured) every pixel, and then draw order and
+    the rounding of the interpolation decide (the backends showed the ground in 2 % of the
+    cell at 1e4 and 53 % at 1e6 before the change). Bound: over half of the pixels.
+    """
+    with mfpipe.Renderer(cell_scene(OUTSIDE)) as renderer:
+        inner = cell_interior(renderer)
+        camera = renderer.plan.camera
+        cell_z = CELL.get("z", 0.0) - renderer.scene.origin[2]
+        ground_z = renderer.scene.bounds[0, 2]
+    assert 0.0 < cell_z - ground_z < 1e-4
+
+    def view_depths(z: float) -> np.ndarray:
+        hits = ground_hits(camera, SIZE, z)[inner]
+        return -(hits @ camera.view[2, :3] + camera.view[2, 3])
+
+    cell, ground = view_depths(cell_z), view_depths(ground_z)
+    proj = cv.perspective(camera.fov, SIZE[0] / SIZE[1], 100.0 / ratio, 100.0)
+    depths = {
+        convention: [float32_window_depths(proj, d, convention) for d in (cell, ground)]
+        for convention in (True, False)
+    }
+    lost_reversed = int(np.sum(depths[True][0] <= depths[True][1]))
+    lost_gl = int(np.sum(depths[False][0] >= depths[False][1]))
+    print(f"far/near {ratio:g}: cell loses in {lost_reversed} (reversed-Z) and {lost_gl} (GL "
+          f"convention) of {int(inner.sum())} pixels")
+    assert inner.sum() > 300
+    assert lost_reversed == 0
+    assert lost_gl > inner.sum() // 2
+
+
 @pytest.mark.parametrize("ratio", [1e4, 1e6])
 def test_clip_planes_far_around_the_scene_give_the_fitted_picture(
     backend: str, ratio: float
 ) -> None:
-    """MF difference between given planes (far 100, near 100 / ratio) and fitted ones.
+    """MF difference between given planes (far 100, near 100 / ratio) and fitted ones, and
+    the ground showing through the flat cell with the given planes used as they are.
 
     View depth is linear, so the scene's bounds bound every vertex's depth (the lens and
     sub-pixel offsets move x and y only); planes outside that range clip nothing, and the
-    planner moves them onto it. The picture must then be the fitted one bit for bit. The given
-    planes used as they are (the naive projection) z-fight: at 1e6 the flat cell loses to the
-    ground in over a tenth of its pixels (measured: 53 %; at 1e4: 2 %).
+    planner moves them onto it: the picture must be the fitted one bit for bit. The given
+    planes as they are must not z-fight either (reversed-Z, previous test): bound 0 pixels.
     """
     scene = {"light": FLAT, "ground": {"color": "#00ff00", "margin": 0.3}}
     boxes = [CELL, {"x": 1.2, "y": 1.2, "width": 0.6, "depth": 0.6, "height": 1.0}]
@@ -149,12 +206,38 @@ def test_clip_planes_far_around_the_scene_give_the_fitted_picture(
         raw.open(scene_data, plan)
         raw.render(plan.samples.frame(0), plan.dirty(0))
         wrong = int(np.sum(inner & (raw.read("albedo")[..., 1] > 0.5)))
-    if ratio >= 1e6:
-        assert wrong > inner.sum() // 10, "the naive planes must show what the fit prevents"
     print(
         f"far/near {ratio:g}: fitted {fitted.plan.camera.near:.3g}..{fitted.plan.camera.far:.3g}"
         f"; the given planes as they are: ground wins {wrong} of {int(inner.sum())} pixels"
     )
+    assert inner.sum() > 300
+    assert wrong == 0
+
+
+INSIDE = {"eye": [2.8, 0.2, 0.8], "target": [1.0, 2.0, 0.0]}
+"""A camera inside the scene's bounds, among the cell and the box."""
+
+
+@pytest.mark.parametrize("near", [1e-1, 1e-6])
+def test_eye_inside_the_scene_with_far_over_near_of_a_million(backend: str, near: float) -> None:
+    """IF pixels inside the flat cell that show the ground, eye inside the scene, 16 IFs.
+
+    Geometry lies on both sides of any plane through the eye, so the planner keeps the given
+    near plane; with near = 1e-6 and the fitted far of about 4.5, far/near is over 4e6.
+    Reversed-Z resolves about 2^-24 d = 2e-7 units at the cell (d <= 3.5), far under the
+    ground gap seen along the rays (4e-5 / sin(13 degrees) or more): bound 0, as with the
+    sane near of 0.1. Before reversed-Z: 17 % of the cell's pixels at near 1e-5.
+    """
+    camera = {**INSIDE, "near": near, "far": 100.0}
+    with mfpipe.Renderer(boxes_pipeline([CELL], scene={"camera": camera})) as renderer:
+        planned = renderer.plan.camera
+    assert planned.near == near
+    if near < 1e-3:
+        assert planned.far / planned.near > 1e6
+    wrong, total = ground_wins(backend, camera)
+    print(f"eye inside, near {near:g}: ground shows in {wrong} of {total} pixel-frames")
+    assert total > 1000
+    assert wrong == 0
 
 
 BLOCK = (

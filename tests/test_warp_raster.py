@@ -17,6 +17,7 @@ import numpy as np
 import pytest
 
 from mfpipe import backends
+from mfpipe import conventions as cv
 from mfpipe.errors import BackendUnavailable
 from mfpipe.plan import Plan, make_plan
 from mfpipe.prepare import PreparedScene, face_normals
@@ -104,8 +105,7 @@ def ray_cast(triangles: np.ndarray, camera: dict, size: tuple[int, int] = SIZE,
         ok = inside & (depth >= plan.camera.near) & (depth <= plan.camera.far) & (depth < best)
         best = np.where(ok, depth, best)
     covered = np.isfinite(best)
-    safe = np.where(covered, best, 1.0)
-    window = np.where(covered, ((proj[2, 2] * -safe + proj[2, 3]) / safe + 1.0) / 2.0, 1.0)
+    window = np.where(covered, cv.window_depth(proj, np.where(covered, best, 1.0)), 0.0)
     return covered[::-1], window[::-1]
 
 
@@ -177,7 +177,7 @@ def coverage_counts(backend: str, triangles: np.ndarray, camera: dict) -> np.nda
         for tri in triangles:
             renderer.open(soup_scene(tri[None]), plan)
             renderer.render(plan.samples.frame(0), plan.dirty(0))
-            counts += renderer.read("depth") < 1.0
+            counts += renderer.read("depth") > 0.0
     return counts
 
 
@@ -191,7 +191,7 @@ def test_shared_edges_cover_every_pixel_exactly_once(backend: str, name: str) ->
         triangles = quad_grid()
         outline = window_polygon(grid_outline(), TOP)
     counts = coverage_counts(backend, triangles, TOP)
-    together = render_soup(backend, triangles, TOP)["depth"] < 1.0
+    together = render_soup(backend, triangles, TOP)["depth"] > 0.0
     assert counts.max() == 1, f"{np.sum(counts > 1)} pixels drawn twice"
     assert np.array_equal(counts == 1, together)
     assert together[inside_polygon(outline, 0.01)].all(), "a crack inside the shape"
@@ -213,7 +213,7 @@ def test_degenerate_triangles_draw_nothing(backend: str) -> None:
     mixed = render_soup(backend, everything, TOP)
     for what in ("depth", "normal"):
         assert np.array_equal(mixed[what], alone[what])
-    assert np.all(render_soup(backend, bad, TOP, planned=everything)["depth"] == 1.0)
+    assert np.all(render_soup(backend, bad, TOP, planned=everything)["depth"] == 0.0)
 
 
 BAD_GEOMETRY = {
@@ -237,20 +237,20 @@ def test_clipped_geometry_matches_ray_casting(backend: str, name: str) -> None:
     triangles = BAD_GEOMETRY[name]
     covered, depth, sure = certain(triangles, LOW)
     image = render_soup(backend, triangles, LOW)
-    drawn = image["depth"] < 1.0
+    drawn = image["depth"] > 0.0
     assert np.array_equal(drawn[sure], covered[sure])
     both = sure & covered
     assert np.abs(image["depth"][both] - depth[both]).max(initial=0.0) < 2e-6
 
 
 def test_depth_and_normal_buffers_are_sane(backend: str) -> None:
-    """Depth in [0, 1) on covered pixels and 1 elsewhere; unit face normals, zero elsewhere."""
+    """Depth in (0, 1] on covered pixels and 0 elsewhere; unit face normals, zero elsewhere."""
     grid = quad_grid() + np.array([0.0, 6.0, 0.0])
     triangles = np.concatenate([BAD_GEOMETRY["corners behind the eye"], grid])
     image = render_soup(backend, triangles, LOW)
-    drawn = image["depth"] < 1.0
+    drawn = image["depth"] > 0.0
     assert drawn.mean() > 0.3
-    assert np.all(image["depth"][drawn] >= 0.0) and np.all(image["depth"][~drawn] == 1.0)
+    assert np.all(image["depth"][drawn] <= 1.0) and np.all(image["depth"][~drawn] == 0.0)
     lengths = np.linalg.norm(image["normal"], axis=-1)
     assert np.allclose(lengths[drawn], 1.0, atol=1e-6) and np.all(lengths[~drawn] == 0.0)
     normals = face_normals(np.asarray(triangles, np.float64)).astype(np.float32)

@@ -15,8 +15,8 @@ import numpy as np
 
 from ...errors import BackendUnavailable
 
-GL_VERSION_REQUIRED = 400
-"""OpenGL 4.0 core: `precise` (GLSL 4.00) keeps the compensated accumulation's roundings."""
+GL_VERSION_REQUIRED = 450
+"""OpenGL 4.5 core: glClipControl for reversed-Z depth; `precise` (GLSL 4.00) for roundings."""
 _REQUIRED = f"{GL_VERSION_REQUIRED // 100}.{GL_VERSION_REQUIRED % 100 // 10}"
 INSTALL_HINT = (
     "install an EGL driver: on Debian/Ubuntu `apt-get install libegl1 libgl1-mesa-dri libgbm1` "
@@ -26,6 +26,8 @@ _GL_TEXTURE_2D = 0x0DE1
 _GL_DEPTH_COMPONENT = 0x1902
 _GL_FLOAT = 0x1406
 _GL_DEPTH_COMPONENT32F = 0x8CAC
+_GL_LOWER_LEFT = 0x8CA1
+_GL_ZERO_TO_ONE = 0x935F
 
 T = TypeVar("T")
 
@@ -245,6 +247,9 @@ class Resources:
         self.ctx.enable_only(moderngl.NOTHING)
         self.ctx.front_face = "ccw"
         self.ctx.cull_face = "back"
+        # reversed-Z (mfpipe.conventions): clip to 0 <= z <= w and z_w = z_ndc
+        _libgl().glClipControl(_GL_LOWER_LEFT, _GL_ZERO_TO_ONE)
+        self.check_error("glClipControl")
 
     def release(self) -> None:
         """Release every object (newest first), then this wrapper of the context (the shared

@@ -69,7 +69,8 @@ class GeometryPass:
         self.framebuffer = res.framebuffer([self.position], self.depth)
 
     def run(self, plan: Plan, frame: Frame) -> None:
-        """Clear (colour 0, depth 1) and draw every triangle: depth LESS, back faces culled."""
+        """Clear (colour 0, depth 0) and draw every triangle: depth GREATER (reversed-Z), back
+        faces culled."""
         program = self.program
         program["view"].write(mat4(plan.camera.view))
         program["proj"].write(mat4(plan.camera.proj))
@@ -77,9 +78,9 @@ class GeometryPass:
         program["focal_distance"].value = plan.camera.focal_distance
         program["ndc_offset"].value = tuple(frame.ndc_offset.tolist())
         self.framebuffer.use()
-        self.framebuffer.clear(0.0, 0.0, 0.0, 0.0, depth=1.0)
+        self.framebuffer.clear(0.0, 0.0, 0.0, 0.0, depth=0.0)
         self.ctx.enable_only(moderngl.DEPTH_TEST | moderngl.CULL_FACE)
-        self.ctx.depth_func = "<"
+        self.ctx.depth_func = ">"
         self.vao.render(moderngl.TRIANGLES)
 
     def per_face(self, position: np.ndarray, what: str) -> np.ndarray:

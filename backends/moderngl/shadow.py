@@ -9,7 +9,7 @@ from .context import Resources, mat4
 
 
 class ShadowPass:
-    """A float32 depth map rasterized like the geometry pass (LESS, culled), without offsets."""
+    """A float32 depth map rasterized like the geometry pass (GREATER, culled), no offsets."""
 
     def __init__(self, res: Resources, vertices: moderngl.Buffer, size: int) -> None:
         self.ctx = res.ctx
@@ -19,10 +19,10 @@ class ShadowPass:
         self.framebuffer = res.framebuffer([], self.map)
 
     def run(self, frame: Frame) -> None:
-        """Clear the map to 1 and draw every triangle with the frame's light view-projection."""
+        """Clear the map to 0 and draw every triangle with the frame's light view-projection."""
         self.program["light_view_proj"].write(mat4(frame.light_view_proj))
         self.framebuffer.use()
-        self.framebuffer.clear(depth=1.0)
+        self.framebuffer.clear(depth=0.0)
         self.ctx.enable_only(moderngl.DEPTH_TEST | moderngl.CULL_FACE)
-        self.ctx.depth_func = "<"
+        self.ctx.depth_func = ">"
         self.vao.render(moderngl.TRIANGLES)

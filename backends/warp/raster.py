@@ -7,9 +7,10 @@ visibility buffer), then for the geometry pass ``resolve`` (G-buffer). Rules:
 * Fill rule: a pixel centre exactly on an edge belongs to the triangle if the edge is a left
   edge (going down, dy < 0) or a bottom edge (horizontal, going right): GL's lower-left origin
   makes llvmpipe's top-left rule a bottom-left one in window coordinates.
-* Depth test LESS against a clear of 1.0, by one 64-bit atomic min per fragment of
-  ``float_bits(z) << 32 | face << 3 | piece`` (z >= 0, so the bits order as the floats do): the
-  nearest fragment wins, and on equal depth the triangle drawn first, as in GL.
+* Depth test GREATER (reversed-Z) against a clear of 0.0, by one 64-bit atomic max per
+  fragment with z > 0 of ``float_bits(z) << 32 | ~(face << 3 | piece)`` (z > 0, so the bits
+  order as the floats do): the nearest fragment wins, and on equal depth the triangle drawn
+  first, as in GL. The clear key is 0: depth 0, and ~ident = all ones, no triangle.
 * Resolve: world position = (world / w plane) / (1 / w plane) at the pixel (llvmpipe's
   perspective-correct interpolation); flat normal and colour of the face.
 
@@ -43,10 +44,10 @@ from .triangles import setup as setup_kernel
 wp = warp()
 wp.set_module_options({"enable_backward": False})
 
-CLEAR_BITS = 0x3F800000
-"""The bits of depth 1.0: an empty pixel of a depth map."""
-CLEAR_KEY_VALUE = (CLEAR_BITS << 32) | 0xFFFFFFFF
-"""An empty pixel of the visibility buffer: depth 1.0, no triangle."""
+CLEAR_BITS = 0
+"""The bits of depth 0.0: an empty pixel of a depth map."""
+CLEAR_KEY_VALUE = 0
+"""An empty pixel of the visibility buffer: depth 0.0, no triangle (~ident all ones)."""
 CLEAR_KEY = wp.constant(wp.uint64(CLEAR_KEY_VALUE))
 GPU_BAND = 32
 """Rows one CUDA thread rasterizes of one triangle piece."""
@@ -71,7 +72,7 @@ def rasterize(
     """Depth-test the pixels of one triangle piece inside one band of rows.
 
     Into keys (depth and triangle), or with depth_only into depths (the depth's bits alone:
-    for a depth map, which triangle won does not matter, and the test keeps the same minimum).
+    for a depth map, which triangle won does not matter, and the test keeps the same maximum).
     """
     s, b = wp.tid()
     t = tris[slot0 + s]
@@ -100,7 +101,7 @@ def rasterize(
     z0 = t.depth[0]
     dzdx = t.depth[1]
     dzdy = t.depth[2]
-    ident = wp.uint64(t.ident)
+    ident = wp.uint64(~t.ident)
     zero = wp.int64(0)
     for y in range(ylo, yhi + 1):
         e = e_base + e_row * wp.int64(y)
@@ -111,12 +112,12 @@ def rasterize(
             if e[0] >= zero and e[1] >= zero and e[2] >= zero:
                 entered = True
                 z = wp.clamp(fma(dzdy, fy, fma(dzdx, float(x), z0)), 0.0, 1.0)
-                if z < 1.0:
+                if z > 0.0:
                     if depth_only != 0:
-                        wp.atomic_min(depths, row + x, float_bits(z))
+                        wp.atomic_max(depths, row + x, float_bits(z))
                     else:
                         key = (wp.uint64(float_bits(z)) << wp.uint64(32)) | ident
-                        wp.atomic_min(keys, row + x, key)
+                        wp.atomic_max(keys, row + x, key)
             elif entered:
                 break  # a row crosses a triangle in one span
             e = e + e_step
@@ -144,7 +145,7 @@ def resolve(
         normal[i] = wp.vec3(0.0)
         position[i] = wp.vec4(0.0)
         return
-    ident = wp.uint32(key & wp.uint64(0xFFFFFFFF))
+    ident = ~wp.uint32(key & wp.uint64(0xFFFFFFFF))
     face = int(ident >> wp.uint32(SUB_BITS))
     piece = int(ident & wp.uint32((1 << SUB_BITS) - 1))
     m = planes[first[face] + piece]
@@ -264,7 +265,7 @@ class Rasterizer:
                 self.first, k, self.capacity, a], device=self.device)
 
     def depth(self) -> np.ndarray:
-        """The window depth of every pixel (1.0 where empty), window rows, float32 (H, W)."""
+        """The window depth of every pixel (0.0 where empty), window rows, float32 (H, W)."""
         width, height = self.size
         if self.depth_only:
             bits = self.depths.numpy()

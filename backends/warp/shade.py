@@ -2,10 +2,10 @@
 
 The shading formula of mfpipe.conventions, the one place the warp backend writes it:
   rgb = albedo * (ambient * ao + intensity * max(dot(n, l), 0) * s), alpha 1;
-ao = 1 without an SSAO pass, s = 1 without a shadow pass. Shadow test: q = L [P, 1],
-t = floor((q.xy + 1) / 2 * S); s = 1 if t is outside the map or (q.z + 1) / 2 - bias <= map[t],
-else 0. Uncovered pixels get the background, alpha 1. The sums run in the order llvmpipe's
-shader compiler gives them (see shifted_light), so that both backends take the same texel and
+ao = 1 without an SSAO pass, s = 1 without a shadow pass. Shadow test: q = L [P, 1] summed as
+((L0 x + L1 y) + L2 z) + L3, t = floor((q.xy + 1) * 0.5 * S); s = 1 if t is outside the map or
+q.z + bias >= map[t] (reversed-Z), else 0. Uncovered pixels get the background, alpha 1. The
+GLSL shader writes the same order under `precise`, so both backends take the same texel and
 the same side of every depth comparison.
 """
 
@@ -25,13 +25,11 @@ wp.set_module_options({"enable_backward": False})
 
 
 @wp.func
-def shifted_light(m: wp.mat44, p: wp.vec4) -> wp.vec3:
-    """q.xyz + 1 of q = L [P, 1], summed in llvmpipe's order: its shader compiler folds the
-    + 1 into the last column (m = L with 1 added there) and adds that right after the x term:
-    ((m[i,0] x + m[i,3]) + m[i,1] y) + m[i,2] z."""
+def light_point(m: wp.mat44, p: wp.vec4) -> wp.vec3:
+    """q.xyz of q = L [P, 1], each row summed as ((m[k,0] x + m[k,1] y) + m[k,2] z) + m[k,3]."""
     out = wp.vec3()
-    for i in range(3):
-        out[i] = ((m[i, 0] * p[0] + m[i, 3]) + m[i, 1] * p[1]) + m[i, 2] * p[2]
+    for k in range(3):
+        out[k] = ((m[k, 0] * p[0] + m[k, 1] * p[1]) + m[k, 2] * p[2]) + m[k, 3]
     return out
 
 
@@ -44,7 +42,7 @@ def shade(
     has_ao: int,
     shadow_map: wp.array(dtype=wp.uint32),
     map_size: int,
-    light_plus_one: wp.mat44,
+    light_view_proj: wp.mat44,
     shadow_bias: float,
     light_dir: wp.vec3,
     intensity: float,
@@ -64,24 +62,17 @@ def shade(
         occlusion = ao[i]
     s = wp.float32(1.0)
     if map_size > 0:
-        q1 = shifted_light(light_plus_one, p)
+        q = light_point(light_view_proj, p)
         size = float(map_size)
-        tx = wp.floor(q1[0] * 0.5 * size)
-        ty = wp.floor(q1[1] * 0.5 * size)
+        tx = wp.floor((q[0] + 1.0) * 0.5 * size)
+        ty = wp.floor((q[1] + 1.0) * 0.5 * size)
         if tx >= 0.0 and ty >= 0.0 and tx < size and ty < size:
             stored = bits_float(shadow_map[int(ty) * map_size + int(tx)])
-            if not (q1[2] * 0.5 - shadow_bias <= stored):
+            if not (q[2] + shadow_bias >= stored):
                 s = 0.0
     lit = ambient * occlusion + intensity * wp.max(wp.dot(normal[i], light_dir), 0.0) * s
     rgb = albedo[i] * lit
     frame[i] = wp.vec4(rgb[0], rgb[1], rgb[2], 1.0)
-
-
-def light_plus_one(light_view_proj: np.ndarray) -> wp.mat44:
-    """The light's float32 view-projection with 1 added (in float32) to its last column."""
-    m = np.asarray(light_view_proj, np.float32).copy()
-    m[:3, 3] += np.float32(1.0)
-    return mat44(m)
 
 
 class ShadePass:
@@ -109,7 +100,7 @@ class ShadePass:
         map_size = self.shadow.size if self.shadow is not None else 0
         self.launcher.pixels(shade, height, width, [
             g.albedo, g.normal, g.position, ao, int(self.ssao is not None), shadow_map, map_size,
-            light_plus_one(frame.light_view_proj), float(np.float32(plan.shadow_bias)),
+            mat44(frame.light_view_proj), float(np.float32(plan.shadow_bias)),
             wp.vec3(*frame.light_dir.tolist()), float(np.float32(plan.light_intensity)),
             float(np.float32(plan.light_ambient)), wp.vec3(*np.float32(plan.background).tolist()),
             self.frame])

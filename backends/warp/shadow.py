@@ -12,8 +12,8 @@ from .raster import Rasterizer, SceneArrays
 class ShadowPass:
     """A depth map from the light, rasterized like the geometry pass, without offsets.
 
-    Depth only: the map keeps the nearest depth as GL's LESS test does; the shade pass reads
-    its bits.
+    Depth only: the map keeps the nearest depth (reversed-Z: the largest) as GL's GREATER
+    test does; the shade pass reads its bits.
     """
 
     def __init__(self, launcher: Launcher, scene: SceneArrays, size: int) -> None:
@@ -21,7 +21,7 @@ class ShadowPass:
         self.raster = Rasterizer(launcher, scene.corners, (size, size), depth_only=True)
 
     def run(self, frame: Frame) -> None:
-        """Clear the map to depth 1 and draw every triangle with the light's view-projection."""
+        """Clear the map to depth 0 and draw every triangle with the light's view-projection."""
         self.raster.draw(None, frame.light_view_proj)
 
     def read(self) -> np.ndarray:

@@ -6,14 +6,15 @@ tests/test_agreement.py checks coverage, winners and depth against the GL backen
 * Vertex stage of mfpipe.conventions, float32, unfused as llvmpipe computes it:
   ``v = V p``; ``v.xy += coc (v.z + f)``; ``c = P v``; ``c.xy += o c.w``; a plain camera (the
   light's) is ``c = P p`` alone, which gives the same bits as V = I and no offsets.
-* Clipping as the draw module does it: against -w <= x, y, z <= w in the order +x, -x, +y, -y,
-  near, far (Sutherland-Hodgman, each new vertex, clip position and world position alike,
+* Clipping as the draw module does it: against -w <= x, y <= w and 0 <= z <= w (reversed-Z
+  with GL_ZERO_TO_ONE: z = 0 is the far plane, z = w the near one) in the order +x, -x, +y,
+  -y, z >= 0, z <= w (Sutherland-Hodgman, each new vertex, clip position and world position alike,
   interpolated from the end nearer to the plane); the polygon goes on as the fan
   (v[i-1], v[i], v[0]). llvmpipe has no guard band: triangles crossing the viewport's sides
   are clipped too.
-* Viewport: ``x_w = fma(x (1 / w), W/2, W/2)``, the same for y and ``z_w = fma(z (1 / w), 1/2,
-  1/2)``, fused as llvmpipe's vertex stage computes them; vertices made by clipping unfused, as
-  the draw module's C code computes them.
+* Viewport: ``x_w = fma(x (1 / w), W/2, W/2)``, the same for y and ``z_w = fma(z (1 / w), 1,
+  0)`` (depth range scale 1, offset 0), fused as llvmpipe's vertex stage computes them; vertices
+  made by clipping unfused, as the draw module's C code computes them.
 * Snapping: window coordinates minus the pixel centre 0.5, times 256, rounded to the nearest
   even integer (8 bits of sub-pixel precision; the edge functions are then exact integers).
 * Culling: the snapped area must be positive (counter-clockwise with y up); zero-area pieces
@@ -111,7 +112,7 @@ def vertex(p: wp.vec3, camera: Camera) -> wp.vec4:
 
 @wp.func
 def plane_distance(c: wp.vec4, k: int) -> float:
-    """Signed distance of a clip-space point to plane k (+x, -x, +y, -y, near, far)."""
+    """Signed distance of a clip-space point to plane k (+x, -x, +y, -y, z >= 0, z <= w)."""
     if k == 0:
         return c[3] - c[0]
     if k == 1:
@@ -121,7 +122,7 @@ def plane_distance(c: wp.vec4, k: int) -> float:
     if k == 3:
         return c[1] + c[3]
     if k == 4:
-        return c[2] + c[3]
+        return c[2]
     return c[3] - c[2]
 
 
@@ -142,7 +143,7 @@ def window(c: wp.vec4, half_size: wp.vec2) -> wp.vec4:
     return wp.vec4(
         fma(c[0] * oow, half_size[0], half_size[0]),
         fma(c[1] * oow, half_size[1], half_size[1]),
-        fma(c[2] * oow, 0.5, 0.5),
+        fma(c[2] * oow, 1.0, 0.0),
         oow,
     )
 
@@ -154,7 +155,7 @@ def window_clipped(c: wp.vec4, half_size: wp.vec2) -> wp.vec4:
     return wp.vec4(
         c[0] * oow * half_size[0] + half_size[0],
         c[1] * oow * half_size[1] + half_size[1],
-        c[2] * oow * 0.5 + 0.5,
+        c[2] * oow * 1.0 + 0.0,
         oow,
     )
 

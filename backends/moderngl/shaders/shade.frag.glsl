@@ -1,9 +1,11 @@
-#version 330 core
+#version 400 core
 // The shading formula of mfpipe.conventions, the one place the moderngl backend writes it:
 //   rgb = albedo * (ambient * ao + intensity * max(dot(n, l), 0) * s), alpha 1
 // ao = 1 without an SSAO pass (HAS_SSAO 0), s = 1 without a shadow pass (HAS_SHADOW 0).
-// Shadow test: q = L [P, 1], t = floor((q.xy + 1) / 2 * S); s = 1 if t is outside the map or
-// (q.z + 1) / 2 - bias <= map[t], else 0. Uncovered pixels get the background, alpha 1.
+// Shadow test: q = L [P, 1] summed as ((L0 x + L1 y) + L2 z) + L3 (`precise`: every operation
+// rounded on its own, in this order, on every driver), t = floor((q.xy + 1) * 0.5 * S); s = 1
+// if t is outside the map or q.z + bias >= map[t] (reversed-Z), else 0. Uncovered pixels get
+// the background, alpha 1.
 
 uniform sampler2D position_map;  // xyz world position, w = face index + 1 (0: background)
 uniform sampler2D faces;         // per face k: texel 2k = normal, 2k + 1 = albedo
@@ -43,12 +45,15 @@ void main() {
 #endif
     float s = 1.0;
 #if HAS_SHADOW
-    vec4 q = light_view_proj * vec4(position.xyz, 1.0);
+    mat4 l = light_view_proj;
+    precise vec3 q = ((vec3(l[0]) * position.x + vec3(l[1]) * position.y)
+                      + vec3(l[2]) * position.z) + vec3(l[3]);
     float map_size = float(textureSize(shadow_map, 0).x);
-    vec2 t = floor((q.xy + 1.0) / 2.0 * map_size);
+    precise vec2 t = floor((q.xy + 1.0) * 0.5 * map_size);
     if (all(greaterThanEqual(t, vec2(0.0))) && all(lessThan(t, vec2(map_size)))) {
         float stored = texelFetch(shadow_map, ivec2(t), 0).r;
-        s = ((q.z + 1.0) / 2.0 - shadow_bias <= stored) ? 1.0 : 0.0;
+        precise float biased = q.z + shadow_bias;
+        s = (biased >= stored) ? 1.0 : 0.0;
     }
 #endif
     frame = vec4(albedo * (ambient * ao + light_intensity * max(dot(n, light_dir), 0.0) * s), 1.0);
