@@ -14,9 +14,10 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import conventions as cv
+from .camera import CameraSetup, camera_setup
 from .kernels import disc_kernel, spiral_kernel, square_kernel
 from .prepare import PreparedScene
-from .schemas import SSAO, AntiAliasing, Camera, DepthOfField, Pipeline, SoftShadows
+from .schemas import SSAO, AntiAliasing, DepthOfField, Pipeline, SoftShadows
 
 PER_FRAME_INPUTS = ("ndc_offset", "coc", "light", "ssao")
 """Names of the per-frame sample streams (see FrameSamples)."""
@@ -96,22 +97,6 @@ class Frame:
 
 
 @dataclass(frozen=True)
-class CameraSetup:
-    """The camera in the prepared scene's local frame (float64)."""
-
-    eye: np.ndarray
-    target: np.ndarray
-    view: np.ndarray
-    proj: np.ndarray
-    near: float
-    far: float
-    fov: float
-    focal_distance: float
-    proj_scale: float
-    """Pixels per world unit at view depth 1: H / (2 tan(fov / 2))."""
-
-
-@dataclass(frozen=True)
 class Plan:
     """What a backend must do, frame by frame; backends never decide any of it."""
 
@@ -176,127 +161,6 @@ class Plan:
         }
 
 
-FRAME_FILL = 0.9
-"""Auto framing: the data's bounding box fills this share of the image's half-extent."""
-
-
-def _fit_view(
-    target: np.ndarray,
-    direction: np.ndarray,
-    lo: np.ndarray,
-    hi: np.ndarray,
-    cam: Camera,
-    aspect: float,
-    radius: float,
-) -> tuple[np.ndarray, np.ndarray]:
-    """Eye and target looking along -direction that centre the data's box and fill the view.
-
-    Bisects the eye distance at which all 8 corners fit FRAME_FILL of the image, then slides
-    the target in the view plane to centre the corners' projection; three rounds suffice.
-    """
-    corners = np.array(
-        [[x, y, z, 1.0] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])]
-    )
-    proj = cv.perspective(cam.fov, aspect, 1e-3 * radius, 1e3 * radius)
-    up = np.asarray(cam.up, np.float64)
-    tan_half = math.tan(math.radians(cam.fov) / 2)
-    half_fov = min(math.atan(tan_half), math.atan(tan_half * aspect))
-
-    def ndc(eye: np.ndarray, aim: np.ndarray) -> np.ndarray | None:
-        clip = corners @ (proj @ cv.look_at(eye, aim, up)).T
-        return None if np.any(clip[:, 3] <= 0) else clip[:, :2] / clip[:, 3:]
-
-    for _ in range(3):
-        near, far = 0.0, 1.05 * radius / math.sin(half_fov) / FRAME_FILL  # the sphere fits
-        for _ in range(40):
-            middle = (near + far) / 2
-            points = ndc(target + middle * direction, target)
-            fits = points is not None and np.all(np.abs(points) <= FRAME_FILL)
-            near, far = (near, middle) if fits else (middle, far)
-        view = cv.look_at(target + far * direction, target, up)
-        points = ndc(target + far * direction, target)
-        centre = (points.min(axis=0) + points.max(axis=0)) / 2
-        shift = centre * far * tan_half * np.array([aspect, 1.0])
-        target = target + shift[0] * view[0, :3] + shift[1] * view[1, :3]
-    return target + far * direction, target
-
-
-DEPTH_MARGIN = 0.05
-"""Clip planes fitted to the scene keep this share of its depth range free before and after."""
-
-
-def _clip_planes(cam: Camera, view: np.ndarray, scene: PreparedScene) -> tuple[float, float]:
-    """Near and far distances: auto ones fitted to the scene, given ones tightened around it.
-
-    View depth is linear, so the 8 corners of the scene's bounds bound the depth of everything
-    drawn (lens and sub-pixel offsets move x and y only). A given plane outside that range clips
-    nothing, and moving it onto the range changes no pixel's visibility. Reversed-Z depth
-    resolves about 2^-24 of the view depth whatever near is, so this is not what keeps depth
-    resolved (far/near of 1e9 works); it keeps z_w spread over [0, 1] and the picture the same
-    for every plane that clips nothing. A given plane that cuts into the scene, or a near plane
-    with scene in front of and behind it, is kept as it is.
-    """
-    corners = np.array(
-        [
-            [x, y, z]
-            for x in scene.bounds[:, 0]
-            for y in scene.bounds[:, 1]
-            for z in scene.bounds[:, 2]
-        ]
-    )
-    depth = -(view[:3, :3] @ corners.T + view[:3, 3:4])[2]
-    fitted_far = max(float(depth.max()) * (1.0 + DEPTH_MARGIN), 1e-6)
-    fitted_near = float(depth.min()) * (1.0 - DEPTH_MARGIN)
-    if cam.near == "auto":
-        near = max(fitted_near, fitted_far * 1e-4)
-    else:
-        near = max(float(cam.near), fitted_near)
-    far = fitted_far if cam.far == "auto" else min(float(cam.far), fitted_far)
-    if far <= near:
-        if cam.near != "auto" and cam.far != "auto":  # the planes clip the whole scene away
-            return float(cam.near), float(cam.far)
-        far = near * 10.0
-    return near, far
-
-
-def _camera(pipeline: Pipeline, scene: PreparedScene) -> CameraSetup:
-    """Resolve auto framing and clip planes; all in the scene's local (re-centred) frame."""
-    cam = pipeline.scene.camera
-    width, height = pipeline.output.size
-    aspect = width / height
-    lo, hi = scene.data_bounds
-    radius = max(0.5 * float(np.linalg.norm(hi - lo)), 1e-6)
-    target = (lo + hi) / 2 if cam.target == "auto" else np.asarray(cam.target) - scene.origin
-    if cam.eye == "auto":
-        az, el = math.radians(cam.azimuth), math.radians(cam.elevation)
-        direction = np.array(
-            [math.cos(el) * math.cos(az), math.cos(el) * math.sin(az), math.sin(el)]
-        )
-        eye, fitted = _fit_view(target, direction, lo, hi, cam, aspect, radius)
-        target = fitted if cam.target == "auto" else target
-    else:
-        eye = np.asarray(cam.eye, np.float64) - scene.origin
-    if np.allclose(eye, target):
-        raise ValueError("camera eye and target coincide")
-    view = cv.look_at(eye, target, np.asarray(cam.up, np.float64))
-    near, far = _clip_planes(cam, view, scene)
-    focal = float(np.linalg.norm(target - eye))
-    dof = pipeline.effect("depth_of_field")
-    if isinstance(dof, DepthOfField) and dof.focal_distance != "auto":
-        focal = float(dof.focal_distance)
-    return CameraSetup(
-        eye=eye,
-        target=target,
-        view=view,
-        proj=cv.perspective(cam.fov, aspect, near, far),
-        near=float(near),
-        far=float(far),
-        fov=cam.fov,
-        focal_distance=focal,
-        proj_scale=height / (2.0 * math.tan(math.radians(cam.fov) / 2.0)),
-    )
-
-
 def _light_matrices(direction: np.ndarray, scene: PreparedScene) -> np.ndarray:
     """Orthographic light view-projection per direction, fitted to the scene's bounding sphere."""
     centre = scene.bounds.mean(axis=0)
@@ -347,7 +211,7 @@ def make_plan(pipeline: Pipeline, scene: PreparedScene, frames: int | None = Non
     ssao = pipeline.effect("ssao")
     shadows = pipeline.effect("soft_shadows")
     light = pipeline.scene.light
-    notes: list[str] = []
+    notes: list[str] = list(scene.notes)
 
     varying: set[str] = set()
     if isinstance(aa, AntiAliasing):
@@ -479,7 +343,7 @@ def make_plan(pipeline: Pipeline, scene: PreparedScene, frames: int | None = Non
         passes=tuple(passes),
         varying=frozenset(varying),
         samples=FrameSamples(ndc, coc, light_dir, light_view_proj, ssao_samples),
-        camera=_camera(pipeline, scene),
+        camera=camera_setup(pipeline, scene),
         accumulation_format=pipeline.accumulation.format,
         rounding=pipeline.accumulation.rounding,
         rounding_seed=pipeline.accumulation.seed,
