@@ -6,13 +6,16 @@ import argparse
 import json
 import sys
 import time
+import warnings
 from collections.abc import Callable, Sequence
 from pathlib import Path
+from typing import TextIO
 
 from . import backends as registry
 from .errors import MfpipeError
 from .loader import load
 from .schemas import Pipeline
+from .sources import DataWarning
 
 
 def _size(text: str) -> tuple[int, int]:
@@ -76,8 +79,12 @@ def cmd_plan(args: argparse.Namespace) -> int:
     from .scheduler import with_overrides
 
     pipeline = with_overrides(_pipeline(args.pipeline), args.frames, args.size)
-    plan = make_plan(pipeline, prepare_scene(pipeline.scene))
+    with warnings.catch_warnings(record=True) as caught:  # the notes below say them once
+        plan = make_plan(pipeline, prepare_scene(pipeline.scene))
     summary = plan.describe()
+    for w in caught:
+        if str(w.message) not in summary["notes"]:
+            warnings.showwarning(w.message, w.category, w.filename, w.lineno)
     if args.json:
         print(json.dumps(summary, indent=2))
         return 0
@@ -215,6 +222,19 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _show_warning(
+    message: Warning | str,
+    category: type[Warning],
+    filename: str,
+    lineno: int,
+    file: TextIO | None = None,
+    line: str | None = None,
+) -> None:
+    """A warning on the console as one line, without Python's file name and source line."""
+    label = "data" if issubclass(category, DataWarning) else "warning"
+    print(f"mfpipe: {label}: {message}", file=sys.stderr if file is None else file)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the console script; errors of the user's making never show a traceback."""
     parser = build_parser()
@@ -226,7 +246,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.error(f"--frames must be >= 1, got {args.frames}")
     started = time.perf_counter()
     try:
-        code = args.func(args)
+        with warnings.catch_warnings():
+            warnings.showwarning = _show_warning
+            code = args.func(args)
     except MfpipeError as exc:
         print(f"mfpipe {args.command}: {exc}", file=sys.stderr)
         return 1

@@ -13,6 +13,7 @@ import numpy as np
 from .errors import SceneError
 from .schemas import Scene, srgb_to_linear
 from .sources import Triangles, build_layer
+from .sources.notes import collected
 
 
 @dataclass(frozen=True)
@@ -35,6 +36,8 @@ class PreparedScene:
     """Number of data objects (boxes, cells, meshes)."""
     background: np.ndarray
     """(3,) float32 linear background colour."""
+    notes: tuple[str, ...] = ()
+    """The data notes (DataWarning messages) of building the layers, in order, each once."""
 
     @property
     def triangle_count(self) -> int:
@@ -78,7 +81,7 @@ def _ground(scene: Scene, data_bounds: np.ndarray) -> Triangles | None:
 
 def prepare_scene(scene: Scene) -> PreparedScene:
     """Build every layer, add the ground, re-centre in float64 and cast to float32."""
-    data = Triangles.concatenate([build_layer(layer) for layer in scene.layers])
+    data, notes = _build_layers(scene)
     if len(data.positions) == 0:
         raise SceneError("the scene has no triangles: every layer came out empty")
     if not np.isfinite(data.positions).all():
@@ -106,4 +109,12 @@ def prepare_scene(scene: Scene) -> PreparedScene:
         bounds=np.stack([local_flat.min(axis=0), local_flat.max(axis=0)]),
         objects=data.objects,
         background=np.asarray(srgb_to_linear(scene.background), np.float32),
+        notes=notes,
     )
+
+
+def _build_layers(scene: Scene) -> tuple[Triangles, tuple[str, ...]]:
+    """Every layer's triangles, and the data notes they gave (each once, in order)."""
+    with collected() as notes:
+        data = Triangles.concatenate([build_layer(layer) for layer in scene.layers])
+    return data, tuple(dict.fromkeys(notes))

@@ -57,6 +57,47 @@ def test_plan_text_names_each_pass(tmp_path: Path, capsys) -> None:
     assert "geometry    frame 0 only" in out and "ssao        every frame" in out
 
 
+def noted_pipeline(tmp_path: Path) -> Path:
+    """A Voronoi layer from a CSV with one price missing (a data note) and rgba8 over its frame
+    limit (a plan note)."""
+    (tmp_path / "points.csv").write_text("x,y,price\n0,0,1\n1,0,\n0,1,3\n1,1,4\n")
+    layer = {
+        "type": "voronoi",
+        "points": {"type": "csv", "path": "points.csv", "x": "x", "y": "y"},
+        "color": {"field": "price"},
+    }
+    pipeline = {
+        "scene": {"layers": [layer]},
+        "effects": [{"type": "antialiasing"}],
+        "frames": 64,
+        "accumulation": {"format": "rgba8"},
+        "output": {"size": [32, 24]},
+    }
+    return write(tmp_path / "noted.yaml", pipeline)
+
+
+def test_plan_says_each_data_and_plan_note_once(tmp_path: Path, capsys) -> None:
+    """plan: data notes of the sources join the plan's notes, each printed once, nothing else."""
+    assert main(["plan", str(noted_pipeline(tmp_path))]) == 0
+    out, err = capsys.readouterr()
+    notes = [line for line in out.splitlines() if line.startswith("note: ")]
+    assert len(notes) == 2, out
+    assert "1 of 4 values of 'price' are missing" in notes[0]
+    assert "stops resolving" in notes[1]
+    assert err == ""
+
+
+def test_render_prints_each_warning_on_one_line(tmp_path: Path, capsys) -> None:
+    """render: warnings go to stderr as `mfpipe: data|warning: message`, without Python's file
+    name and source line."""
+    path = noted_pipeline(tmp_path)
+    assert main(["render", str(path), "-q", "-o", str(tmp_path / "out.png")]) == 0
+    err = capsys.readouterr().err.splitlines()
+    assert any(line.startswith("mfpipe: data: ") and "'price' are missing" in line for line in err)
+    assert any(line.startswith("mfpipe: warning: rgba8") for line in err)
+    assert not any("Warning:" in line or ".py:" in line for line in err), err
+
+
 def test_backends_lists_every_backend_with_a_state(capsys: pytest.CaptureFixture[str]) -> None:
     """backends: each registered backend on a line with yes/no and a reason."""
     assert main(["backends"]) == 0
