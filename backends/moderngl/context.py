@@ -16,7 +16,7 @@ import numpy as np
 from ...errors import BackendUnavailable
 
 GL_VERSION_REQUIRED = 450
-"""OpenGL 4.5 core: glClipControl for reversed-Z depth; `precise` (GLSL 4.00) for roundings."""
+"""OpenGL 4.5 core: glClipControl for reversed-Z depth; GLSL 4.50 (`precise`) for roundings."""
 _REQUIRED = f"{GL_VERSION_REQUIRED // 100}.{GL_VERSION_REQUIRED % 100 // 10}"
 INSTALL_HINT = (
     "install an EGL driver: on Debian/Ubuntu `apt-get install libegl1 libgl1-mesa-dri libgbm1` "

@@ -1,4 +1,4 @@
-#version 400 core
+#version 450 core
 // One accumulation step per mfpipe.conventions, float32; frame 0 (weight 1) replaces.
 //   FORMAT 32: compensated (conventions.compensated_blend): acc and its rounding residual, the
 //     second output, updated with TwoSum. `precise` keeps every operation rounded on its own,

@@ -1,4 +1,4 @@
-#version 330 core
+#version 450 core
 // One triangle (-1, -1), (3, -1), (-1, 3) that covers the whole viewport; no vertex buffer.
 
 void main() {

@@ -1,4 +1,4 @@
-#version 330 core
+#version 450 core
 // G-buffer: world position (perspective-correct) and w = face index + 1, the coverage flag
 // (cleared to 0). Albedo and face normal are looked up by face index in the faces texture,
 // which keeps the G-buffer at 16 bytes per pixel (memory bandwidth bounds a software rasterizer).

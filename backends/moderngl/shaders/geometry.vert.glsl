@@ -1,4 +1,4 @@
-#version 330 core
+#version 450 core
 // Vertex stage of mfpipe.conventions: v = V p; v.xy += coc (v.z + f); c = P v; c.xy += o c.w.
 
 uniform mat4 view;

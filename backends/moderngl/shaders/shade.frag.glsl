@@ -1,4 +1,4 @@
-#version 400 core
+#version 450 core
 // The shading formula of mfpipe.conventions, the one place the moderngl backend writes it:
 //   rgb = albedo * (ambient * ao + intensity * max(dot(n, l), 0) * s), alpha 1
 // ao = 1 without an SSAO pass (HAS_SSAO 0), s = 1 without a shadow pass (HAS_SHADOW 0).

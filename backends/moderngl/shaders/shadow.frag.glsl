@@ -1,4 +1,4 @@
-#version 330 core
+#version 450 core
 // Depth only: the fixed-function depth write is the shadow map.
 
 void main() {

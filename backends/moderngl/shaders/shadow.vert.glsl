@@ -1,4 +1,4 @@
-#version 330 core
+#version 450 core
 // Light window depth: q = L_i p (orthographic), no offsets.
 
 uniform mat4 light_view_proj;

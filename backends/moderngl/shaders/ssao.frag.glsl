@@ -1,4 +1,4 @@
-#version 330 core
+#version 450 core
 // Alchemy ambient obscurance, exactly mfpipe.conventions.ssao_reference (M samples per frame):
 //   r_px = radius * proj_scale / d, d = -(V [C, 1]).z
 //   phi = a_j + rotation(x, y), rotation = ((3x ^ (y + x y)) * 10 mod 360) degrees (uint math);
