@@ -20,6 +20,10 @@ from .context import Limits, Resources, mat4
 
 MAX_FACES = (1 << 24) - 1
 """Face index + 1 is stored in a float32 channel, exact up to 2^24."""
+FACE_ROW_BITS = 12
+"""The faces texture is 2^12 = 4096 texels wide (OpenGL 4.5 allows at least 16384), so shaders
+find texel k at (k & 4095, k >> 12): integer division by a run-time width is scalar code on a
+SIMD software rasterizer."""
 
 
 def vertex_data(scene: PreparedScene) -> bytes:
@@ -58,7 +62,7 @@ class GeometryPass:
         self.ctx = res.ctx
         self.normals = np.vstack([np.zeros((1, 3), np.float32), scene.normals])
         self.colors = np.vstack([np.zeros((1, 3), np.float32), scene.colors])
-        table, table_size = face_table(scene, min(4096, limits.texture))
+        table, table_size = face_table(scene, 1 << FACE_ROW_BITS)
         limits.check("face table", table_size)
         self.faces = res.texture(table_size, 4, "f4")
         self.faces.write(table.tobytes())

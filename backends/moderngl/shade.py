@@ -7,7 +7,7 @@ import numpy as np
 
 from ...plan import Frame, Plan
 from .context import Resources, mat4
-from .raster import GeometryPass
+from .raster import FACE_ROW_BITS, GeometryPass
 from .shadow import ShadowPass
 from .ssao import SSAOPass
 
@@ -25,7 +25,11 @@ class ShadePass:
     ) -> None:
         self.ctx = res.ctx
         self.geometry, self.ssao, self.shadow = geometry, ssao, shadow
-        defines = {"HAS_SSAO": int(ssao is not None), "HAS_SHADOW": int(shadow is not None)}
+        defines = {
+            "HAS_SSAO": int(ssao is not None),
+            "HAS_SHADOW": int(shadow is not None),
+            "FACE_ROW_BITS": FACE_ROW_BITS,
+        }
         self.program = res.program("fullscreen.vert.glsl", "shade.frag.glsl", defines)
         self.program["position_map"] = 0
         self.program["faces"] = 1

@@ -8,7 +8,7 @@ import numpy as np
 from ...conventions import SSAO_EPSILON
 from ...plan import Frame, Plan
 from .context import Resources
-from .raster import GeometryPass
+from .raster import FACE_ROW_BITS, GeometryPass
 
 DEGREES = np.arange(360, dtype=np.float32) * np.float32(np.pi / 180.0)
 """The 360 per-pixel rotations of conventions.ssao_rotation, in radians (float32)."""
@@ -34,7 +34,9 @@ class SSAOPass:
         self.ctx = res.ctx
         self.geometry = geometry
         self.samples = samples
-        self.program = res.program("fullscreen.vert.glsl", "ssao.frag.glsl", {"M": samples})
+        self.program = res.program(
+            "fullscreen.vert.glsl", "ssao.frag.glsl", {"M": samples, "FACE_ROW_BITS": FACE_ROW_BITS}
+        )
         self.program["position_map"] = 0
         self.program["faces"] = 1
         self.program["directions"] = 2

@@ -25,8 +25,7 @@ uniform float shadow_bias;
 out vec4 frame;
 
 vec4 face_texel(int index) {
-    int width = textureSize(faces, 0).x;
-    return texelFetch(faces, ivec2(index % width, index / width), 0);
+    return texelFetch(faces, ivec2(index & ((1 << FACE_ROW_BITS) - 1), index >> FACE_ROW_BITS), 0);
 }
 
 void main() {

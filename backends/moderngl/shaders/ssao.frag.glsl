@@ -24,8 +24,7 @@ uniform sampler2D directions;    // 360 x M: (cos phi, sin phi, alpha_j, 0) for 
 out float ao;
 
 vec4 face_texel(int index) {
-    int width = textureSize(faces, 0).x;
-    return texelFetch(faces, ivec2(index % width, index / width), 0);
+    return texelFetch(faces, ivec2(index & ((1 << FACE_ROW_BITS) - 1), index >> FACE_ROW_BITS), 0);
 }
 
 void main() {
