@@ -1,4 +1,4 @@
-"""ModernGLBackend: the plan's passes as OpenGL 4 core programs on a headless EGL context."""
+"""ModernGLBackend: the plan's passes as OpenGL 4.5 core programs on a headless EGL context."""
 
 from __future__ import annotations
 
