@@ -138,6 +138,21 @@ def test_old_opengl_is_named_in_process(gl_probe, monkeypatch) -> None:
     assert f"OpenGL 3.3 found, {gl_probe._REQUIRED} core needed (FakeGL 3.3)" in state.reason
 
 
+class _LibGLWithoutClipControl:
+    """A libGL whose glClipControl entry point is missing (ctypes raises AttributeError)."""
+
+    def glGetIntegerv(self, name: int, value: object) -> None:
+        """Leaves the value as it is (0)."""
+
+
+def test_missing_clip_control_is_named_in_process(gl_probe, monkeypatch) -> None:
+    """A driver without a working glClipControl: unavailable, the reason names it and why."""
+    monkeypatch.setattr(gl_probe, "_libgl", _LibGLWithoutClipControl)
+    (state,) = backends.status(["moderngl"])
+    assert not state.available
+    assert "glClipControl" in state.reason and "reversed-Z" in state.reason, state.reason
+
+
 def test_old_opengl_is_named_by_a_real_driver(gl_probe, tmp_path: Path) -> None:
     """Mesa told to offer OpenGL 3.3 only (a real child process): moderngl is unavailable and
     its reason names the version offered and the one needed."""

@@ -28,6 +28,7 @@ _GL_FLOAT = 0x1406
 _GL_DEPTH_COMPONENT32F = 0x8CAC
 _GL_LOWER_LEFT = 0x8CA1
 _GL_ZERO_TO_ONE = 0x935F
+_GL_CLIP_DEPTH_MODE = 0x935D
 
 T = TypeVar("T")
 
@@ -96,6 +97,9 @@ def _probe() -> str | None:
         if ctx.version_code < GL_VERSION_REQUIRED:
             return (f"OpenGL {ctx.version_code / 100:.1f} found, {_REQUIRED} core needed "
                     f"({ctx.info['GL_RENDERER']}); {INSTALL_HINT}")
+        if not _clip_control_works():
+            return (f"glClipControl (OpenGL {_REQUIRED}, for reversed-Z depth) does not work "
+                    f"on {ctx.info['GL_RENDERER']}; {INSTALL_HINT}")
         for dtype in ("f4", "f2"):
             texture = ctx.texture((4, 4), 4, dtype=dtype)
             framebuffer = ctx.framebuffer([texture])
@@ -111,6 +115,18 @@ def _probe() -> str | None:
         return f"the OpenGL context cannot render to float targets ({exc}); {INSTALL_HINT}"
     finally:
         ctx.release()
+
+
+def _clip_control_works() -> bool:
+    """Whether glClipControl switches the current context to GL_ZERO_TO_ONE depth."""
+    gl = _libgl()
+    try:
+        gl.glClipControl(_GL_LOWER_LEFT, _GL_ZERO_TO_ONE)
+    except AttributeError:  # libGL without the entry point
+        return False
+    mode = ctypes.c_int(0)
+    gl.glGetIntegerv(_GL_CLIP_DEPTH_MODE, ctypes.byref(mode))
+    return mode.value == _GL_ZERO_TO_ONE
 
 
 def unavailable_reason(device: str | None = None) -> str | None:
