@@ -15,6 +15,8 @@ from ..plan import Frame, Plan
 from ..prepare import PreparedScene
 
 Readable = Literal["accumulated", "frame", "depth", "normal", "albedo", "ao", "shadow_map"]
+"""Buffers read() returns; "depth" and "shadow_map" are reversed-Z window depth (1 at the near
+plane, 0 at the far plane and where nothing was drawn, see mfpipe.conventions)."""
 
 
 class Backend(ABC):
