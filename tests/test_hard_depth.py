@@ -115,14 +115,17 @@ def test_without_the_gap_the_ground_speckles_through(
     assert wrong > total // 10
 
 
-def float32_window_depths(proj: np.ndarray, depth: np.ndarray, reversed_z: bool) -> np.ndarray:
-    """Float32 window depth of view depths d as a GPU computes it: (P22 (-d) + P23) / d, and for
-    the GL convention (z_ndc + 1) / 2 with the GL matrix of the same planes."""
+def float32_window_depths(
+    near: float, far: float, depth: np.ndarray, reversed_z: bool
+) -> np.ndarray:
+    """Float32 window depth of view depths d as a GPU computes it from its float32 matrix:
+    reversed-Z (P22 (-d) + P23) / d (mfpipe.conventions.perspective), or GL's convention
+    ((a (-d) + b) / d + 1) / 2 with a = (f + n) / (n - f), b = 2 f n / (n - f)."""
     f32 = np.float32
     d = np.asarray(depth, f32)
     if reversed_z:
+        proj = cv.perspective(60.0, 1.0, near, far)  # z does not depend on fov or aspect
         return (f32(proj[2, 2]) * -d + f32(proj[2, 3])) / d
-    near, far = proj[2, 3] / proj[2, 2], proj[2, 3] / (proj[2, 2] + 1.0)
     a, b = (far + near) / (near - far), 2.0 * far * near / (near - far)
     return ((f32(a) * -d + f32(b)) / d + f32(1.0)) * f32(0.5)
 
@@ -135,9 +138,11 @@ def test_float32_depth_separates_the_cell_from_the_ground_at_any_near(ratio: flo
     OUTSIDE (about 9 units away, rays 25 to 35 degrees down) the two hits are about 1e-4 apart
     in view depth. With near = 100 / ratio and far = 100, reversed-Z resolves 2^-24 d = 6e-7
     and must separate every pixel (bound 0). The GL convention resolves 2^-24 d^2 / near, 5e-4
-    even at 1e4: it ties or inverts the two in (measured) every pixel, and then draw order and
-    the rounding of the interpolation decide (the backends showed the ground in 2 % of the
-    cell at 1e4 and 53 % at 1e6 before the change). Bound: over half of the pixels.
+    already at 1e4: it ties or inverts the two in over half of the pixels (measured: 448 of
+    530 at 1e4, all 530 at 1e6 and 1e9), and then draw order and the rounding of the
+    interpolation decide (the backends showed the ground in 2 % of the cell at 1e4 and 53 % at
+    1e6 before the change). With the planes fitted to the scene (5.2 to 12.4) it separates
+    every pixel, which is why fitting was the fix for an eye outside the scene.
     """
     with mfpipe.Renderer(cell_scene(OUTSIDE)) as renderer:
         inner = cell_interior(renderer)
@@ -151,18 +156,22 @@ def test_float32_depth_separates_the_cell_from_the_ground_at_any_near(ratio: flo
         return -(hits @ camera.view[2, :3] + camera.view[2, 3])
 
     cell, ground = view_depths(cell_z), view_depths(ground_z)
-    proj = cv.perspective(camera.fov, SIZE[0] / SIZE[1], 100.0 / ratio, 100.0)
     depths = {
-        convention: [float32_window_depths(proj, d, convention) for d in (cell, ground)]
+        convention: [
+            float32_window_depths(100.0 / ratio, 100.0, d, convention) for d in (cell, ground)
+        ]
         for convention in (True, False)
     }
-    lost_reversed = int(np.sum(depths[True][0] <= depths[True][1]))
-    lost_gl = int(np.sum(depths[False][0] >= depths[False][1]))
+    assert np.all(cell < ground)
+    lost_reversed = int(np.sum(depths[True][0] <= depths[True][1]))  # GREATER must pick the cell
+    lost_gl = int(np.sum(depths[False][0] >= depths[False][1]))  # LESS must pick the cell
     print(f"far/near {ratio:g}: cell loses in {lost_reversed} (reversed-Z) and {lost_gl} (GL "
           f"convention) of {int(inner.sum())} pixels")
     assert inner.sum() > 300
     assert lost_reversed == 0
     assert lost_gl > inner.sum() // 2
+    fitted = [float32_window_depths(camera.near, camera.far, d, False) for d in (cell, ground)]
+    assert np.all(fitted[0] < fitted[1]), "with the fitted planes GL's convention separates too"
 
 
 @pytest.mark.parametrize("ratio", [1e4, 1e6])
