@@ -7,7 +7,7 @@ float32 resolves 2^-24 of z_w wherever it is, so depth resolves about 2^-24 d, w
 The GL convention z_w = (z_ndc + 1) / 2 = 1 - near / d + ... puts every far surface next to 1,
 where float32 steps are 2^-24: it resolves only 2^-24 d^2 / near, 0.6 units at d = 10 with
 near = 1e-5, and the flat cells below z-fought the ground (measured before the change: 53 % of
-a cell's pixels with the eye outside the scene, 17 % with it inside).
+a cell's pixels with the eye outside the scene and the given planes, 61 % with it inside).
 """
 
 from __future__ import annotations
@@ -44,10 +44,10 @@ def cell_interior(renderer: mfpipe.Renderer) -> np.ndarray:
     return inner
 
 
-def cell_scene(camera: dict, frames: int = 16) -> dict:
-    """The flat cell and a box beside it on a green auto ground, AA jitter."""
+def cell_scene(camera: dict, frames: int = 16, extra: tuple[dict, ...] = ()) -> dict:
+    """The flat cell and a box on it on a green auto ground (and extra boxes), AA jitter."""
     return boxes_pipeline(
-        [CELL, {"x": 1.2, "y": 1.2, "width": 0.6, "depth": 0.6, "height": 1.0}],
+        [CELL, {"x": 1.2, "y": 1.2, "width": 0.6, "depth": 0.6, "height": 1.0}, *extra],
         scene={"light": FLAT, "ground": {"color": "#00ff00", "margin": 0.3}, "camera": camera},
         effects=[{"type": "antialiasing"}],
         frames=frames,
@@ -55,10 +55,15 @@ def cell_scene(camera: dict, frames: int = 16) -> dict:
     )
 
 
-def ground_wins(backend: str, camera: dict, frames: int = 16) -> tuple[int, int]:
-    """(IF pixels inside the cell that show the ground, interior pixels x frames), AA jitter."""
+def ground_wins(
+    backend: str, camera: dict, frames: int = 16, extra: tuple[dict, ...] = ()
+) -> tuple[int, int]:
+    """(IF pixels inside the cell that show the ground, interior pixels x frames), AA jitter.
+
+    Every interior pixel must show the red cell or the green ground (checked): the mask is the
+    cell's interior less the box's screen rectangle, so the count cannot miss the cell."""
     wrong = total = 0
-    with mfpipe.Renderer(cell_scene(camera, frames), backend=backend) as renderer:
+    with mfpipe.Renderer(cell_scene(camera, frames, extra), backend=backend) as renderer:
         inner = cell_interior(renderer)
         box = window_points(
             renderer,
@@ -76,7 +81,10 @@ def ground_wins(backend: str, camera: dict, frames: int = 16) -> tuple[int, int]
         for _ in range(frames):
             renderer.step(1)
             albedo = renderer.image("albedo")
-            wrong += int(np.sum(inner & (albedo[..., 1] > 0.5)))
+            cell = np.all(albedo == [1.0, 0.0, 0.0], axis=-1)
+            ground = np.all(albedo == [0.0, 1.0, 0.0], axis=-1)
+            assert not np.any(inner & ~cell & ~ground), "the mask must see only cell or ground"
+            wrong += int(np.sum(inner & ground))
             total += int(inner.sum())
     return wrong, total
 
@@ -223,27 +231,30 @@ def test_clip_planes_far_around_the_scene_give_the_fitted_picture(
     assert wrong == 0
 
 
-INSIDE = {"eye": [2.8, 0.2, 0.8], "target": [1.0, 2.0, 0.0]}
-"""A camera inside the scene's bounds, among the cell and the box."""
+INSIDE = {"eye": [5.0, 1.5, 0.6], "target": [1.5, 1.5, 0.0]}
+"""A camera 2 to 5 units from the cell, 7 to 17 degrees above it, inside the scene's bounds."""
+BEHIND = ({"x": 6.0, "y": 0.0, "width": 0.5, "depth": 0.5, "height": 1.0},)
+"""A box behind the INSIDE camera: the scene lies on both sides of any plane through the eye."""
 
 
 @pytest.mark.parametrize("near", [1e-1, 1e-6])
 def test_eye_inside_the_scene_with_far_over_near_of_a_million(backend: str, near: float) -> None:
     """IF pixels inside the flat cell that show the ground, eye inside the scene, 16 IFs.
 
-    Geometry lies on both sides of any plane through the eye, so the planner keeps the given
-    near plane; with near = 1e-6 and the fitted far of about 4.5, far/near is over 4e6.
-    Reversed-Z resolves about 2^-24 d = 2e-7 units at the cell (d <= 3.5), far under the
-    ground gap seen along the rays (4e-5 / sin(13 degrees) or more): bound 0, as with the
-    sane near of 0.1. Before reversed-Z: 17 % of the cell's pixels at near 1e-5.
+    With geometry behind the eye the planner cannot move the near plane onto the scene and
+    keeps the given one; with near = 1e-6 and the fitted far of about 7, far/near is over 7e6.
+    The ground lies 7e-5 under the cell, 6e-4 or more along the rays (at most 17 degrees
+    down). GL's depth convention resolved 2^-24 d^2 / near, about 1.5 units at d = 5, and let
+    the ground through (this test on the code before reversed-Z: 12 268 of 19 952 pixel-frames,
+    61 %, at near 1e-6; 0 at 0.1); reversed-Z resolves about 2^-24 d = 3e-7 units. Bound: 0.
     """
     camera = {**INSIDE, "near": near, "far": 100.0}
-    with mfpipe.Renderer(boxes_pipeline([CELL], scene={"camera": camera})) as renderer:
+    with mfpipe.Renderer(cell_scene(camera, 1, BEHIND), backend=backend) as renderer:
         planned = renderer.plan.camera
     assert planned.near == near
     if near < 1e-3:
         assert planned.far / planned.near > 1e6
-    wrong, total = ground_wins(backend, camera)
+    wrong, total = ground_wins(backend, camera, extra=BEHIND)
     print(f"eye inside, near {near:g}: ground shows in {wrong} of {total} pixel-frames")
     assert total > 1000
     assert wrong == 0
