@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import ctypes
 import functools
+import re
 from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -172,10 +173,16 @@ class Limits:
                 )
 
 
+def _shader_file(name: str) -> str:
+    """The text of a file of the shaders/ folder."""
+    return resources.files(__package__).joinpath("shaders", name).read_text()
+
+
 def shader_source(name: str, defines: dict[str, object] | None = None) -> str:
-    """A shader of the shaders/ folder with #define lines inserted after its #version line."""
-    text = resources.files(__package__).joinpath("shaders", name).read_text()
-    version, _, body = text.partition("\n")
+    """A shader of the shaders/ folder with #define lines inserted after its #version line and
+    each `#include "file"` line replaced by that file of the folder (one level)."""
+    version, _, body = _shader_file(name).partition("\n")
+    body = re.sub(r'^#include "([\w.]+)"$', lambda m: _shader_file(m[1]), body, flags=re.M)
     lines = [f"#define {key} {value}" for key, value in (defines or {}).items()]
     return "\n".join([version, *lines, body])
 

@@ -8,7 +8,6 @@
 // the background, alpha 1.
 
 uniform sampler2D position_map;  // xyz world position, w = face index + 1 (0: background)
-uniform sampler2D faces;         // per face k: texel 2k = normal, 2k + 1 = albedo
 uniform vec3 light_dir;
 uniform float light_intensity;
 uniform float ambient;
@@ -24,9 +23,7 @@ uniform float shadow_bias;
 
 out vec4 frame;
 
-vec4 face_texel(int index) {
-    return texelFetch(faces, ivec2(index & ((1 << FACE_ROW_BITS) - 1), index >> FACE_ROW_BITS), 0);
-}
+#include "faces.glsl"
 
 void main() {
     ivec2 pixel = ivec2(gl_FragCoord.xy);

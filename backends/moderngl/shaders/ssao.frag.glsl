@@ -12,7 +12,6 @@
 //   ao = clamp(1 - intensity sum_j o_j / M, 0, 1); background: ao = 1
 
 uniform sampler2D position_map;  // xyz world position, w = face index + 1 (0: background)
-uniform sampler2D faces;         // per face k: texel 2k = normal, 2k + 1 = albedo
 uniform vec4 view_z;          // row 2 of V
 uniform float radius_scale;   // float32(radius * proj_scale)
 uniform float radius2;        // radius^2
@@ -23,9 +22,7 @@ uniform sampler2D directions;    // 360 x M: (cos phi, sin phi, alpha_j, 0) for 
 
 out float ao;
 
-vec4 face_texel(int index) {
-    return texelFetch(faces, ivec2(index & ((1 << FACE_ROW_BITS) - 1), index >> FACE_ROW_BITS), 0);
-}
+#include "faces.glsl"
 
 void main() {
     ivec2 pixel = ivec2(gl_FragCoord.xy);
