@@ -34,6 +34,8 @@ class BackendStatus:
     name: str
     available: bool
     reason: str
+    runs_on: str = ""
+    """What it renders with here (driver, device) when available."""
 
 
 def status(specs: list[str] | None = None) -> list[BackendStatus]:
@@ -46,11 +48,15 @@ def status(specs: list[str] | None = None) -> list[BackendStatus]:
             known = ", ".join(sorted(found)) or "none"
             out.append(BackendStatus(spec, False, f"not registered (registered: {known})"))
             continue
+        runs_on = ""
         try:
-            reason = found[name].load().unavailable_reason(device=device)
+            backend = found[name].load()
+            reason = backend.unavailable_reason(device=device)
+            if reason is None:
+                runs_on = backend.runs_on(device=device)
         except Exception as exc:  # a plugin that cannot even import is unavailable, not fatal
             reason = f"cannot be loaded: {type(exc).__name__}: {exc}"
-        out.append(BackendStatus(spec, reason is None, reason or "ready"))
+        out.append(BackendStatus(spec, reason is None, reason or "ready", runs_on))
     return out
 
 

@@ -63,6 +63,12 @@ class Backend(ABC):
     def unavailable_reason(cls, device: str | None = None) -> str | None:
         """None if this backend can start here on device, else why not and what to install."""
 
+    @classmethod
+    def runs_on(cls, device: str | None = None) -> str:
+        """What this backend renders with here (driver, device), for `mfpipe backends`; '' when
+        it cannot start."""
+        return ""
+
     @abstractmethod
     def open(self, scene: PreparedScene, plan: Plan) -> None:
         """Upload the geometry and create only the resources the plan's passes need."""

@@ -3,7 +3,10 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
+import os
+import signal
 import sys
 import time
 import warnings
@@ -11,23 +14,44 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import TextIO
 
+from . import __version__
 from . import backends as registry
 from .errors import MfpipeError
 from .loader import load
 from .schemas import Pipeline
+from .schemas.pipeline import MAX_FRAMES, MAX_SIZE
 from .sources import DataWarning
 
 
 def _size(text: str) -> tuple[int, int]:
-    """'1280x720' -> (1280, 720)."""
+    """'1280x720' -> (1280, 720), each side in 1..MAX_SIZE."""
     try:
         width, height = (int(part) for part in text.lower().split("x"))
     except ValueError:
-        message = f"size {text!r} is not WIDTHxHEIGHT, e.g. 1280x720"
+        message = f"{text!r} is not WIDTHxHEIGHT, e.g. 1280x720"
         raise argparse.ArgumentTypeError(message) from None
-    if width < 1 or height < 1:
-        raise argparse.ArgumentTypeError(f"size {text!r} must be positive")
+    if not (1 <= width <= MAX_SIZE and 1 <= height <= MAX_SIZE):
+        raise argparse.ArgumentTypeError(f"{text!r}: each side must be 1 to {MAX_SIZE} pixels")
     return width, height
+
+
+def _frames(text: str) -> int:
+    """'64' -> 64, in 1..MAX_FRAMES (the schema's bounds for n)."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+    if not 1 <= value <= MAX_FRAMES:
+        raise argparse.ArgumentTypeError(f"{value} is not in 1..{MAX_FRAMES}")
+    return value
+
+
+def _names(text: str) -> list[str]:
+    """'moderngl,warp' -> ['moderngl', 'warp'] (backend names in preference order)."""
+    names = [part.strip() for part in text.split(",") if part.strip()]
+    if not names:
+        raise argparse.ArgumentTypeError(f"{text!r} names no backend")
+    return names
 
 
 def _frame_list(text: str) -> list[int]:
@@ -52,11 +76,15 @@ def _pipeline(path: str | None) -> Pipeline:
 
 
 def cmd_validate(args: argparse.Namespace) -> int:
-    """Validate each pipeline file; print every error as path.to.field: message."""
+    """Check each pipeline file as render would before its first frame (schema, output path,
+    data files and fields; --schema-only: the schema alone); print every error as
+    path.to.field: message (line, column)."""
+    from .checks import check
+
     failed = 0
     for path in args.pipelines:
         try:
-            load(path)
+            (load if args.schema_only else check)(path)
             print(f"{path}: ok")
         except MfpipeError as exc:
             print(exc, file=sys.stderr)
@@ -104,8 +132,9 @@ def cmd_plan(args: argparse.Namespace) -> int:
 
 def cmd_backends(args: argparse.Namespace) -> int:
     """List every registered backend: available or not, and why."""
-    for state in registry.status(args.backends.split(",") if args.backends else None):
-        print(f"{state.name:<12} {'yes' if state.available else 'no ':<4} {state.reason}")
+    for state in registry.status(args.backends):
+        runs_on = f", runs on {state.runs_on}" if state.runs_on else ""
+        print(f"{state.name:<12} {'yes' if state.available else 'no ':<4} {state.reason}{runs_on}")
     return 0
 
 
@@ -132,7 +161,15 @@ def cmd_compare(args: argparse.Namespace) -> int:
     from .compare import compare
 
     pipeline = _pipeline(args.pipeline)
-    names = args.backends.split(",") if args.backends else pipeline.backends
+    names = args.backends or pipeline.backends
+    if len(names) < 2:
+        where = "--backends" if args.backends else "the pipeline's backends"
+        print(
+            f"mfpipe compare: needs two or more backends, {where} names only {names[0]!r}; "
+            "e.g. --backends moderngl,warp",
+            file=sys.stderr,
+        )
+        return 2
     result = compare(pipeline, names, frames=args.frames, size=args.size)
     print(result.table())
     if args.out:
@@ -154,7 +191,7 @@ def cmd_accuracy(args: argparse.Namespace) -> int:
         return 2
     report = accuracy(
         pipeline,
-        backends=args.backends.split(",") if args.backends else None,
+        backends=args.backends,
         frames=tuple(args.frames or (1, 2, 4, 8, 16, 32, 64, 128, 256)),
         sweeps=sweeps,
         reference_frames=args.reference_frames,
@@ -171,6 +208,7 @@ def cmd_accuracy(args: argparse.Namespace) -> int:
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser with every subcommand."""
     parser = argparse.ArgumentParser(prog="mfpipe", description=__doc__)
+    parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
 
     def add(
@@ -182,19 +220,28 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = add("validate", cmd_validate, "check pipeline files; every error as path.to.field: message")
     p.add_argument("pipelines", nargs="+", metavar="PIPELINE")
+    p.add_argument(
+        "--schema-only",
+        action="store_true",
+        help="check the files against the schema only (fast: no data files, fields or output)",
+    )
     add("schema", cmd_schema, "print the pipeline JSON Schema")
     p = add("plan", cmd_plan, "print the passes, their per-frame inputs and n")
     p.add_argument("pipeline", nargs="?", metavar="PIPELINE")
     p.add_argument("--json", action="store_true", help="machine-readable output")
-    p.add_argument("--frames", type=int, help="override the frame count n")
+    p.add_argument("--frames", type=_frames, help="override the frame count n")
     p.add_argument("--size", type=_size, help="override the output size, WxH")
     p = add("backends", cmd_backends, "list backends: available yes/no and why")
-    p.add_argument("--backends", help="only these, comma-separated (e.g. warp:cuda)")
+    p.add_argument("--backends", type=_names, help="only these, comma-separated (e.g. warp:cuda)")
     p = add("render", cmd_render, "render a pipeline (default: the built-in city) to an image")
     p.add_argument("pipeline", nargs="?", metavar="PIPELINE")
     p.add_argument("-o", "--output", help="image file: .png, .tif or .exr")
-    p.add_argument("--backend", help="backend name, e.g. moderngl, warp, warp:cuda")
-    p.add_argument("--frames", type=int, help="override the frame count n")
+    p.add_argument(
+        "--backend",
+        type=_names,
+        help="backend name, e.g. moderngl, warp, warp:cuda; or a preference list, moderngl,warp",
+    )
+    p.add_argument("--frames", type=_frames, help="override the frame count n")
     p.add_argument("--size", type=_size, help="override the output size, WxH")
     p.add_argument(
         "--save-frames",
@@ -205,21 +252,50 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     p = add("compare", cmd_compare, "render on several backends and compare the results")
     p.add_argument("pipeline", nargs="?", metavar="PIPELINE")
-    p.add_argument("--backends", help="comma-separated, default: the pipeline's list")
+    p.add_argument("--backends", type=_names, help="comma-separated, default: the pipeline's list")
     p.add_argument("--out", help="folder for the JSON report and difference heat maps")
-    p.add_argument("--frames", type=int, help="override the frame count n")
+    p.add_argument("--frames", type=_frames, help="override the frame count n")
     p.add_argument("--size", type=_size, help="override the output size, WxH")
     p = add("accuracy", cmd_accuracy, "error against a reference per frame count and time")
     p.add_argument("pipeline", nargs="?", metavar="PIPELINE")
-    p.add_argument("--backends", help="comma-separated, default: the pipeline's list")
+    p.add_argument("--backends", type=_names, help="comma-separated, default: the pipeline's list")
     p.add_argument("--frames", type=_frame_list, help="frame counts, default 1,2,4,...,256")
     p.add_argument("--size", type=_size, help="override the output size, WxH")
     p.add_argument("--sweeps", help="kernel,format,ssao_samples,shadow_map (default: all)")
-    p.add_argument("--reference-frames", type=int, default=1024, help="frames of the reference")
+    p.add_argument("--reference-frames", type=_frames, default=1024, help="frames of the reference")
     p.add_argument("--no-cache", action="store_true", help="recompute references")
     p.add_argument("--out", help="folder for rows.csv, report.json and the plots")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress lines")
     return parser
+
+
+def _join_dashed_values(parser: argparse.ArgumentParser, argv: Sequence[str]) -> list[str]:
+    """`--size -5x10` -> `--size=-5x10`, so a value that starts with '-' reaches the option's
+    own check (argparse would take it for an option and say "expected one argument")."""
+    options = {
+        option
+        for action in _all_actions(parser)
+        if action.nargs is None and action.option_strings
+        for option in action.option_strings
+    }
+    out: list[str] = []
+    tokens = list(argv)
+    while tokens:
+        token = tokens.pop(0)
+        if token in options and tokens and tokens[0].startswith("-") and tokens[0] not in options:
+            token = f"{token}={tokens.pop(0)}" if token.startswith("--") else token + tokens.pop(0)
+        out.append(token)
+    return out
+
+
+def _all_actions(parser: argparse.ArgumentParser) -> list[argparse.Action]:
+    """The actions of parser and of each of its subcommands' parsers."""
+    actions = list(parser._actions)
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            for sub in action.choices.values():
+                actions.extend(_all_actions(sub))
+    return actions
 
 
 def _show_warning(
@@ -238,12 +314,24 @@ def _show_warning(
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the console script; errors of the user's making never show a traceback."""
     parser = build_parser()
-    args = parser.parse_args(argv)
+    args = parser.parse_args(_join_dashed_values(parser, sys.argv[1:] if argv is None else argv))
     if not hasattr(args, "func"):
         parser.print_help()
         return 2
-    if isinstance(getattr(args, "frames", None), int) and args.frames < 1:
-        parser.error(f"--frames must be >= 1, got {args.frames}")
+    try:
+        code = _run(args)
+        sys.stdout.flush()  # a closed pipe shows here, not in the interpreter's exit
+        return code
+    except BrokenPipeError:  # the reader went away (`mfpipe plan | head -1`): stop quietly
+        with contextlib.suppress(OSError, ValueError):  # a captured stdout has no descriptor
+            devnull = os.open(os.devnull, os.O_WRONLY)
+            os.dup2(devnull, sys.stdout.fileno())  # the exit's own flush must not fail again
+            os.close(devnull)
+        return 128 + signal.SIGPIPE
+
+
+def _run(args: argparse.Namespace) -> int:
+    """Run the chosen subcommand; mfpipe's and the environment's errors become one line."""
     started = time.perf_counter()
     try:
         with warnings.catch_warnings():
@@ -252,6 +340,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     except MfpipeError as exc:
         print(f"mfpipe {args.command}: {exc}", file=sys.stderr)
         return 1
+    except BrokenPipeError:
+        raise
     except OSError as exc:  # the environment's doing (disk full, permissions), not a bug
         print(f"mfpipe {args.command}: {exc}", file=sys.stderr)
         return 1

@@ -38,11 +38,14 @@ def with_overrides(
     if frames is None and size is None:
         return pipeline
     data = pipeline.model_dump()
+    given = []
     if frames is not None:
         data["frames"] = frames
+        given.append(f"frames={frames}")
     if size is not None:
         data["output"]["size"] = list(size)
-    return validate(data, "overrides")
+        given.append(f"size={size[0]}x{size[1]}")
+    return validate(data, f"override ({', '.join(given)})")
 
 
 def _structure(plan: Plan) -> tuple:
@@ -67,6 +70,8 @@ class Renderer:
         size: tuple[int, int] | None = None,
         profile: bool = False,
     ) -> None:
+        self.overrides: tuple[int | None, tuple[int, int] | None] = (frames, size)
+        """frames and size given here; they hold for every pipeline invalidate() takes."""
         self.pipeline = with_overrides(load(pipeline), frames, size)
         self.backend_spec = backend or self.pipeline.backends
         started = time.perf_counter()
@@ -139,12 +144,13 @@ class Renderer:
         """Restart at frame 0 after a change; only the affected passes re-run in the new frame 0.
 
         what names the changes ("camera", "light", "scene", an effect type, "accumulation");
-        pipeline, when given, is the changed pipeline. A change of scene data, of the pass list,
+        pipeline, when given, is the changed pipeline (the frames and size given to the
+        constructor still override it). A change of scene data, of the pass list,
         size or format re-opens the backend; anything else only updates the plan's uniforms.
         """
         what = set(what)
         if pipeline is not None:
-            self.pipeline = load(pipeline)
+            self.pipeline = with_overrides(load(pipeline), *self.overrides)
         unknown = what - set(PASS_DEPENDS_ON) - {"scene"}
         if unknown:
             raise ValueError(

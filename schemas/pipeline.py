@@ -11,6 +11,9 @@ from .effects import Effect
 from .scene import Scene
 
 MAX_SIZE = 16384
+"""Largest output side in pixels."""
+MAX_FRAMES = 1 << 20
+"""Largest multi-frame number n."""
 
 
 class Accumulation(Strict):
@@ -75,7 +78,10 @@ class Pipeline(Strict):
         default_factory=list, description="The effect stack; only these effects are simulated."
     )
     frames: int = Field(
-        64, ge=1, le=1 << 20, description="Multi-frame number n: intermediate frames to accumulate."
+        64,
+        ge=1,
+        le=MAX_FRAMES,
+        description="Multi-frame number n: intermediate frames to accumulate.",
     )
     accumulation: Accumulation = Field(
         default_factory=Accumulation, description="Accumulation buffer format and rounding."

@@ -222,9 +222,10 @@ def test_size_above_the_warp_limit_is_refused_before_allocating(monkeypatch) -> 
     assert live_warp_arrays() == 0
 
 
-def test_warp_size_above_available_memory_is_a_clear_error(tmp_path: Path) -> None:
-    """16384x16384 on warp in a process capped at 6 GiB of address space (the memory is
-    "available" to it): exit 1 with a message about memory, no traceback, nothing written."""
+def test_size_above_available_memory_is_a_clear_error(tmp_path: Path, backend: str) -> None:
+    """16384x16384 in a process capped at 6 GiB of address space (the memory is "available"
+    to it; llvmpipe draws in host memory): exit 1 with one line about memory, naming --size,
+    no traceback, nothing written."""
     out = tmp_path / "out.png"
     failed = mfpipe(
         "render",
@@ -232,15 +233,34 @@ def test_warp_size_above_available_memory_is_a_clear_error(tmp_path: Path) -> No
         "-o",
         str(out),
         "--backend",
-        "warp",
+        backend,
         "--frames",
         "1",
         "-q",
         limit_as=6 * 2**30,
     )
     assert failed.returncode == 1, failed.stderr[-2000:]
-    assert "memory" in failed.stderr.lower(), failed.stderr[-2000:]
-    assert "Traceback" not in failed.stderr, failed.stderr[-2000:]
+    (line,) = failed.stderr.splitlines()
+    assert "not enough memory" in line and "--size" in line, line
+    assert not out.exists()
+
+
+def test_moderngl_out_of_memory_is_a_clear_error(tmp_path: Path) -> None:
+    """12000x12000 on moderngl: llvmpipe refuses a texture of 2.1 GiB (GL_OUT_OF_MEMORY),
+    which was an incomplete-framebuffer traceback; now one line naming the texture."""
+    (state,) = backends.status(["moderngl"])
+    if not state.available and os.environ.get("CI"):
+        pytest.fail(f"backend moderngl unavailable: {state.reason}")
+    if "software" not in state.runs_on:  # a GPU driver may well allocate 2 GiB
+        pytest.skip(f"the 2 GiB texture limit is llvmpipe's; here: {state.runs_on or state.reason}")
+    out = tmp_path / "out.png"
+    failed = mfpipe(
+        "render", str(pipeline_file(tmp_path, (12000, 12000))), "-o", str(out),
+        "--backend", "moderngl", "--frames", "1", "-q",
+    )  # fmt: skip
+    assert failed.returncode == 1, failed.stderr[-2000:]
+    (line,) = failed.stderr.splitlines()
+    assert "12000x12000 rgba32f texture (GL_OUT_OF_MEMORY)" in line and "--size" in line, line
     assert not out.exists()
 
 

@@ -12,8 +12,17 @@ from ...errors import BackendUnavailable
 from ...plan import Frame, Plan
 from ...prepare import PreparedScene
 from ..base import Backend, Readable
+from ..memory import check_memory, host_memory
 from .accumulate import AccumulatePass
-from .context import Limits, Resources, create_context, shared_context, unavailable_reason
+from .context import (
+    Limits,
+    Resources,
+    create_context,
+    is_software,
+    renderer,
+    shared_context,
+    unavailable_reason,
+)
 from .raster import GeometryPass, vertex_data
 from .shade import ShadePass
 from .shadow import ShadowPass
@@ -28,6 +37,23 @@ def _image(texture: moderngl.Texture) -> np.ndarray:
     data = np.frombuffer(texture.read(), _DTYPES[texture.dtype])
     image = data.reshape(height, width, texture.components)[::-1].astype(np.float32)
     return image / np.float32(255.0) if texture.dtype == "f1" else image
+
+
+_TARGET_BYTES = {"rgba32f": 16, "rgba16f": 8, "rgba8": 4}
+"""Bytes per pixel of one accumulation target."""
+
+
+def memory_need(scene: PreparedScene, plan: Plan) -> int:
+    """Bytes of the textures and vertices open() allocates for plan: the G-buffer (position,
+    depth), the frame, two accumulation targets (and two residuals for rgba32f), AO, the
+    shadow map and the vertex buffer."""
+    width, height = plan.size
+    accumulation = 2 * _TARGET_BYTES[plan.accumulation_format]
+    if plan.accumulation_format == "rgba32f":
+        accumulation += 2 * 16
+    per_pixel = 16 + 4 + 16 + accumulation + (4 if plan.has("ssao") else 0)
+    shadow = 4 * plan.shadow_map_size**2 if plan.has("shadow") else 0
+    return width * height * per_pixel + shadow + scene.triangle_count * 3 * 12
 
 
 class ModernGLBackend(Backend):
@@ -56,6 +82,11 @@ class ModernGLBackend(Backend):
         """None if an EGL context of the needed OpenGL with float targets can be made (cached)."""
         return unavailable_reason(device)
 
+    @classmethod
+    def runs_on(cls, device: str | None = None) -> str:
+        """The OpenGL renderer and version of the EGL context (e.g. llvmpipe, software GL)."""
+        return renderer() if unavailable_reason(device) is None else ""
+
     def open(self, scene: PreparedScene, plan: Plan) -> None:
         """Check the GL limits, upload the triangles once, compile and allocate only the passes."""
         reason = unavailable_reason(self.device)
@@ -74,11 +105,15 @@ class ModernGLBackend(Backend):
             raise
 
     def _build(self, res: Resources, scene: PreparedScene, plan: Plan) -> None:
-        """Allocate the passes the plan names (limits checked before anything is allocated)."""
+        """Allocate the passes the plan names (limits and, on a software renderer, host memory
+        checked before anything is allocated)."""
         limits = Limits.of(res.ctx)
         limits.check("output size", plan.size)
         if plan.has("shadow"):
             limits.check("shadow map size", (plan.shadow_map_size, plan.shadow_map_size))
+        if is_software(res.ctx.info["GL_RENDERER"]):
+            where = "the host (a software renderer draws in system memory)"
+            check_memory("moderngl", where, memory_need(scene, plan), plan, host_memory())
         res.ctx.front_face = "ccw"
         res.ctx.cull_face = "back"
         vertices = res.buffer(vertex_data(scene))

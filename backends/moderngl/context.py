@@ -130,6 +130,27 @@ def _clip_control_works() -> bool:
     return mode.value == _GL_ZERO_TO_ONE
 
 
+@functools.cache
+def renderer() -> str:
+    """The OpenGL driver that renders here, e.g. 'llvmpipe (LLVM 15.0.6, 256 bits), OpenGL 4.5
+    (Core Profile) Mesa 22.3.6, software'; '' if no context can be made."""
+    try:
+        ctx = create_context()
+    except Exception:
+        return ""
+    try:
+        info = ctx.info
+        name, version = str(info["GL_RENDERER"]), str(info["GL_VERSION"])
+    finally:
+        ctx.release()
+    return f"{name}, OpenGL {version}" + (", software" if is_software(name) else "")
+
+
+def is_software(renderer_name: str) -> bool:
+    """Whether a GL_RENDERER is one of Mesa's CPU rasterizers (textures in host memory)."""
+    return any(word in renderer_name.lower() for word in ("llvmpipe", "softpipe", "swrast"))
+
+
 def unavailable_reason(device: str | None = None) -> str | None:
     """None if the backend can start here; else why not and what to install."""
     if device is not None:
@@ -221,6 +242,8 @@ class Resources:
     def texture(self, size: tuple[int, int], components: int, dtype: str) -> moderngl.Texture:
         """A colour texture with NEAREST filters and no mipmaps (read with texelFetch only)."""
         texture = self._track(self.ctx.texture(size, components, dtype=dtype))
+        kind = "rgba"[:components] + {"f4": "32f", "f2": "16f", "f1": "8"}.get(dtype, dtype)
+        self._check_allocation(f"{size[0]}x{size[1]} {kind} texture")
         texture.filter = (moderngl.NEAREST, moderngl.NEAREST)
         texture.repeat_x = texture.repeat_y = False
         return texture
@@ -235,6 +258,7 @@ class Resources:
         gl.glTexImage2D(_GL_TEXTURE_2D, 0, _GL_DEPTH_COMPONENT32F, size[0], size[1], 0,
                         _GL_DEPTH_COMPONENT, _GL_FLOAT, None)
         gl.glBindTexture(_GL_TEXTURE_2D, 0)
+        self._check_allocation(f"{size[0]}x{size[1]} float32 depth texture")
         texture.filter = (moderngl.NEAREST, moderngl.NEAREST)
         texture.compare_func = ""
         return texture
@@ -242,8 +266,26 @@ class Resources:
     def framebuffer(
         self, colors: list[moderngl.Texture], depth: moderngl.Texture | None = None
     ) -> moderngl.Framebuffer:
-        """A framebuffer of the given attachments."""
-        return self._track(self.ctx.framebuffer(colors, depth))
+        """A framebuffer of the given attachments; an incomplete one is a BackendUnavailable."""
+        try:
+            return self._track(self.ctx.framebuffer(colors, depth))
+        except moderngl.Error as exc:
+            width, height = (colors[0] if colors else depth).size  # type: ignore[union-attr]
+            raise BackendUnavailable(
+                f"moderngl: this OpenGL driver cannot render to a {width}x{height} target "
+                f"({exc}); choose a smaller size (--size) or shadow map (soft_shadows.map_size)"
+            ) from None
+
+    def _check_allocation(self, what: str) -> None:
+        """Raise BackendUnavailable if the driver could not allocate the texture just made."""
+        error = self.ctx.error
+        if error == "GL_OUT_OF_MEMORY":
+            raise BackendUnavailable(
+                f"moderngl: the OpenGL driver has no memory for a {what} (GL_OUT_OF_MEMORY); "
+                "choose a smaller size (--size) or shadow map (soft_shadows.map_size)"
+            )
+        if error != "GL_NO_ERROR":
+            raise RuntimeError(f"moderngl: {error} after allocating a {what}")
 
     def program(
         self, vertex: str, fragment: str, defines: dict[str, object] | None = None

@@ -11,13 +11,15 @@ from ...errors import BackendUnavailable
 from ...plan import Frame, Plan
 from ...prepare import PreparedScene
 from ..base import Backend, Readable
+from ..memory import check_memory
 from . import accumulate, raster, shade, ssao, triangles
 from .accumulate import AccumulatePass
 from .context import (
     STARTUP,
     Launcher,
     Limits,
-    check_memory,
+    available_memory,
+    device_description,
     load_modules,
     resolve_device,
     unavailable_reason,
@@ -51,14 +53,6 @@ def memory_need(scene: PreparedScene, plan: Plan) -> int:
     return need + faces * (36 + 12 + 12) + int(faces * raster.ROOM) * _TRIANGLE_BYTES * rasters
 
 
-def _buffers(plan: Plan) -> str:
-    """The buffers memory_need counts, in words."""
-    width, height = plan.size
-    size = plan.shadow_map_size
-    shadow = f", a {size}x{size} shadow map" if plan.has("shadow") else ""
-    return f"the buffers of a {width}x{height} output{shadow} and the triangles"
-
-
 class WarpBackend(Backend):
     """Rasterizes with warp kernels on 'cpu' (default) or a CUDA device ('cuda', 'cuda:N').
 
@@ -89,6 +83,11 @@ class WarpBackend(Backend):
         """None if warp starts here and the device exists; else why not."""
         return unavailable_reason(device)
 
+    @classmethod
+    def runs_on(cls, device: str | None = None) -> str:
+        """warp's version and the device (cpu, or the CUDA device's name)."""
+        return device_description(device) if unavailable_reason(device) is None else ""
+
     def open(self, scene: PreparedScene, plan: Plan) -> None:
         """Compile the kernels of the plan's passes, upload the triangles, allocate the passes."""
         reason = unavailable_reason(self.device)
@@ -101,7 +100,8 @@ class WarpBackend(Backend):
             limits.check("shadow map size", (plan.shadow_map_size, plan.shadow_map_size))
         warp()
         device = resolve_device(self.device)
-        check_memory(memory_need(scene, plan), _buffers(plan), device)
+        need = memory_need(scene, plan)
+        check_memory("warp", f"device '{device}'", need, plan, available_memory(device))
         self.setup_times = dict(STARTUP)
         self.plan = plan
         try:

@@ -10,8 +10,10 @@ from __future__ import annotations
 
 import functools
 import os
+import platform
 import sys
 import tempfile
+import threading
 import time
 from collections.abc import Callable, Sequence
 from concurrent.futures import ThreadPoolExecutor
@@ -20,6 +22,7 @@ from itertools import pairwise
 from types import ModuleType
 
 from ...errors import BackendUnavailable
+from ..memory import host_memory
 
 INSTALL_HINT = "install warp-lang (`pip install warp-lang`)"
 _DRIVER_NOTICE = "Could not find or load the NVIDIA CUDA driver"
@@ -27,6 +30,8 @@ MAX_SIZE = 16384
 """Largest target side: window coordinates in 1/256 pixel must fit int32 with room to spare."""
 MAX_WORKERS = 16
 """CPU threads one backend launches kernels from, at most."""
+COMPILE_NOTE_AFTER = 1.0
+"""Seconds of kernel loading after which a note says that warp is compiling (once per cache)."""
 STARTUP: dict[str, float] = {}
 """Seconds the process spent importing and initialising warp ('init'), once."""
 
@@ -90,6 +95,18 @@ def unavailable_reason(device: str | None = None) -> str | None:
     return None
 
 
+def device_description(device: str | None) -> str:
+    """The device warp runs on and warp's version: 'cpu (x86_64, 2 cores), warp 1.9.1', or a
+    CUDA device with its name."""
+    wp = warp()
+    name = resolve_device(device)
+    if name == "cpu":
+        where = f"{platform.machine()}, {os.cpu_count()} cores"
+    else:
+        where = str(wp.get_device(name).name)
+    return f"{name} ({where}), warp {wp.__version__}"
+
+
 @dataclass(frozen=True)
 class Limits:
     """Target sizes the rasterizer supports."""
@@ -107,58 +124,42 @@ class Limits:
 
 def available_memory(device: str) -> tuple[int, str] | None:
     """The bytes a new allocation on device can use, and where that limit comes from: the
-    CUDA device's free memory, or on 'cpu' the smaller of /proc/meminfo MemAvailable and the
-    room left under this process's address-space limit (RLIMIT_AS); None if unknown."""
+    CUDA device's free memory, or on 'cpu' what the host can give; None if unknown."""
     if device.startswith("cuda"):
         try:
             free = int(warp().get_device(device).free_memory)
         except Exception:
             return None
         return free, f"free memory of {device}"
-    found: list[tuple[int, str]] = []
-    try:
-        with open("/proc/meminfo") as meminfo:
-            for line in meminfo:
-                if line.startswith("MemAvailable:"):
-                    found.append((int(line.split()[1]) * 1024, "MemAvailable in /proc/meminfo"))
-    except (OSError, ValueError):
-        pass
-    try:
-        import resource
-
-        soft = resource.getrlimit(resource.RLIMIT_AS)[0]
-        if soft != resource.RLIM_INFINITY:
-            used = 0
-            with open("/proc/self/status") as status:
-                for line in status:
-                    if line.startswith("VmSize:"):
-                        used = int(line.split()[1]) * 1024
-            found.append((max(soft - used, 0), "address space left under RLIMIT_AS"))
-    except (ImportError, OSError, ValueError):
-        pass
-    return min(found) if found else None
-
-
-def check_memory(need: int, what: str, device: str) -> None:
-    """Raise BackendUnavailable if need bytes (for what) exceed the memory available."""
-    limit = available_memory(device)
-    if limit is not None and need > limit[0]:
-        raise BackendUnavailable(
-            f"warp: not enough memory on device '{device}': {what} need about "
-            f"{need / 2**20:,.0f} MiB, {limit[1]} is {limit[0] / 2**20:,.0f} MiB; choose a "
-            "smaller size or shadow map"
-        )
+    return host_memory()
 
 
 def load_modules(modules: Sequence[ModuleType], device: str) -> dict[str, float]:
     """Compile (or load from warp's disk cache) the kernels of each module; seconds per module."""
     wp = warp()
     times = {}
-    for module in modules:
-        started = time.perf_counter()
-        wp.load_module(module, device=device)
-        times[module.__name__.rsplit(".", 1)[-1]] = time.perf_counter() - started
+    note = threading.Timer(COMPILE_NOTE_AFTER, _compile_note, (device, wp.config.kernel_cache_dir))
+    note.daemon = True
+    note.start()
+    try:
+        for module in modules:
+            started = time.perf_counter()
+            wp.load_module(module, device=device)
+            times[module.__name__.rsplit(".", 1)[-1]] = time.perf_counter() - started
+    finally:
+        note.cancel()
     return times
+
+
+def _compile_note(device: str, cache: str | None) -> None:
+    """Say why the start takes seconds: warp builds its kernels once, then loads them."""
+    where = f" in {cache}" if cache else ""
+    print(
+        f"mfpipe: warp is compiling its kernels for {device}: the first run only, later runs "
+        f"load them from warp's kernel cache{where}",
+        file=sys.stderr,
+        flush=True,
+    )
 
 
 class Launcher:
