@@ -4,6 +4,7 @@ from .api import Progress, Result, progressive, render
 from .errors import BackendUnavailable, MfpipeError, OutputError, PipelineError, SceneError
 from .loader import load
 from .scheduler import Renderer
+from .srgb import to_srgb
 
 __all__ = [
     "BackendUnavailable",
@@ -17,4 +18,5 @@ __all__ = [
     "load",
     "progressive",
     "render",
+    "to_srgb",
 ]

@@ -22,16 +22,10 @@ from .imageio import atomic_path
 from .loader import load
 from .scheduler import Renderer, with_overrides
 from .schemas import Pipeline
+from .sources import colormaps
 
 DEFAULT_CHECKPOINTS: tuple[int | None, ...] = (1, 4, 16, None)
 """IF counts compared by default; None is the multi-frame number n."""
-
-MAGMA = np.array([
-    [0.001, 0.000, 0.014], [0.113, 0.065, 0.277], [0.317, 0.072, 0.485],
-    [0.513, 0.148, 0.508], [0.716, 0.215, 0.475], [0.904, 0.320, 0.388],
-    [0.987, 0.536, 0.382], [0.997, 0.770, 0.535], [0.987, 0.991, 0.750],
-])  # fmt: skip
-"""Matplotlib's magma (perceptually uniform, sRGB display values), 9 evenly spaced stops."""
 
 HEATMAP_RANGE = 2.0
 """The heat map's full scale in multiples of agreement.pixel (above mid-scale: over tolerance)."""
@@ -145,11 +139,8 @@ class Comparison:
 
 
 def colormap(values: np.ndarray) -> np.ndarray:
-    """Values in [0, 1] (clipped) -> magma colours, (..., 3) float32."""
-    t = np.clip(np.nan_to_num(values, nan=1.0), 0.0, 1.0) * (len(MAGMA) - 1)
-    low = np.minimum(np.floor(t).astype(int), len(MAGMA) - 2)
-    frac = (t - low)[..., None]
-    return (MAGMA[low] * (1.0 - frac) + MAGMA[low + 1] * frac).astype(np.float32)
+    """Values in [0, 1] (clipped; NaN is 1) -> magma's sRGB colours, (..., 3) float32."""
+    return colormaps.sample("magma", np.nan_to_num(values, nan=1.0)).astype(np.float32)
 
 
 def pair_metrics(a: str, b: str, frames: int, x: np.ndarray, y: np.ndarray,

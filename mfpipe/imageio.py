@@ -1,8 +1,9 @@
 """Writing images: the extension picks the format, every write is atomic, metadata is kept.
 
-.png: 8-bit sRGB; .tif/.tiff: 16-bit sRGB; .exr: 32-bit float linear. A file is written to a
-temporary file in the same folder and renamed over the target only when complete, so a failed
-or interrupted write never leaves a truncated file behind and an existing file stays intact.
+.png: 8-bit sRGB; .tif/.tiff: 16-bit sRGB; .exr: 32-bit float linear; each file declares its
+colour space (COLOR_SPACES). A file is written to a temporary file in the same folder and
+renamed over the target only when complete, so a failed or interrupted write never leaves a
+truncated file behind and an existing file stays intact.
 Files carry no time stamp (unless SOURCE_DATE_EPOCH is set), so the same image gives the same
 bytes.
 """
@@ -20,15 +21,17 @@ from pathlib import Path
 import numpy as np
 
 from .errors import OutputError
+from .srgb import to_srgb
 
 FORMATS = {".png": "uint8", ".tif": "uint16", ".tiff": "uint16", ".exr": "float"}
 """Extension -> OpenImageIO pixel type."""
 
+COLOR_SPACES = {"uint8": "sRGB", "uint16": "sRGB", "float": "lin_rec709"}
+"""OpenImageIO pixel type -> the colour space the file declares ("oiio:ColorSpace").
 
-def linear_to_srgb(linear: np.ndarray) -> np.ndarray:
-    """The sRGB opto-electronic transfer function (IEC 61966-2-1) on [0, 1]-clamped values."""
-    x = np.clip(linear, 0.0, 1.0)
-    return np.where(x <= 0.0031308, 12.92 * x, 1.055 * np.power(x, 1.0 / 2.4) - 0.055)
+OpenImageIO writes sRGB as PNG's sRGB chunk and as TIFF's Exif ColorSpace tag (1 = sRGB),
+and a linear Rec.709 EXR as its colorInteropID; reading back, each gives the space's name.
+"""
 
 
 def _timestamp() -> str:
@@ -60,13 +63,9 @@ def check_output(path: Path) -> None:
 
 def encode(image: np.ndarray, suffix: str) -> np.ndarray:
     """The pixel values as stored: sRGB-encoded colour for 8/16-bit files, linear for EXR."""
-    image = np.asarray(image, np.float32)
     if FORMATS[suffix] == "float":
-        return image
-    out = image.copy()
-    out[..., :3] = linear_to_srgb(image[..., :3])
-    out[..., 3:] = np.clip(image[..., 3:], 0.0, 1.0)
-    return out
+        return np.asarray(image, np.float32)
+    return to_srgb(image)
 
 
 def _new_file_mode(path: Path) -> int:
@@ -125,6 +124,7 @@ def write_image(
     height, width, channels = pixels.shape
     spec = oiio.ImageSpec(width, height, channels, FORMATS[suffix])
     spec.attribute("Software", "mfpipe")
+    spec.attribute("oiio:ColorSpace", COLOR_SPACES[FORMATS[suffix]])
     spec.attribute("DateTime", _timestamp())  # "" writes none: same image, same bytes
     metadata = metadata or {}
     for key, value in metadata.items():

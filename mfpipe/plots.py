@@ -9,12 +9,14 @@ from .imageio import atomic_path
 
 def plot_sweep(rows: list[dict], title: str, path: Path, target_psnr: float) -> Path:
     """One figure of two panels (RMSE vs frames, RMSE vs seconds); target crossings marked."""
-    import matplotlib
+    # An explicit Figure on an Agg canvas: no pyplot, so the caller's backend (a notebook's
+    # inline one) and pyplot's figure list are left alone.
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, (by_frames, by_time) = plt.subplots(1, 2, figsize=(10, 4), constrained_layout=True)
+    fig = Figure(figsize=(10, 4), layout="constrained")
+    FigureCanvasAgg(fig)
+    by_frames, by_time = fig.subplots(1, 2)
     target_rmse = 10 ** (-target_psnr / 20)
     for option in dict.fromkeys(r["option"] for r in rows):
         mine = [r for r in rows if r["option"] == option]
@@ -36,5 +38,4 @@ def plot_sweep(rows: list[dict], title: str, path: Path, target_psnr: float) -> 
     fig.suptitle(f"{title}  (dashed: PSNR {target_psnr:g} dB; circle: first frame count there)")
     with atomic_path(path) as tmp:
         fig.savefig(tmp, dpi=90, format="png")
-    plt.close(fig)
     return path

@@ -11,9 +11,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from .errors import SceneError
-from .schemas import Scene, srgb_to_linear
+from .schemas import Scene
 from .sources import Triangles, build_layer
 from .sources.notes import collected
+from .srgb import srgb_to_linear
 
 
 @dataclass(frozen=True)

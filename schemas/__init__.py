@@ -1,6 +1,5 @@
 """Pydantic models of an mfpipe pipeline: pure data, strict, with units in every field's docs."""
 
-from .common import srgb_to_linear
 from .effects import SSAO, AntiAliasing, DepthOfField, Effect, SoftShadows
 from .kernel import Kernel, SpiralKernel
 from .layers import Box, BoxColumns, BoxesLayer, Layer, MeshLayer
@@ -28,7 +27,6 @@ __all__ = [
     "Scene",
     "SoftShadows",
     "SpiralKernel",
-    "srgb_to_linear",
 ]
 
 

@@ -71,10 +71,3 @@ InputFile = Annotated[Path, AfterValidator(_resolve_existing_file)]
 
 OutputPath = Annotated[Path, AfterValidator(_resolve)]
 """A file the pipeline writes; relative to the pipeline file's folder."""
-
-
-def srgb_to_linear(colour: tuple[float, float, float]) -> tuple[float, float, float]:
-    """The sRGB electro-optical transfer function (IEC 61966-2-1), per channel."""
-    return tuple(  # type: ignore[return-value]
-        c / 12.92 if c <= 0.04045 else ((c + 0.055) / 1.055) ** 2.4 for c in colour
-    )

@@ -12,7 +12,7 @@ import pytest
 import mfpipe
 from mfpipe import backends
 from mfpipe import conventions as cv
-from mfpipe.schemas import srgb_to_linear
+from mfpipe.srgb import srgb_to_linear
 
 from .conftest import boxes_pipeline
 

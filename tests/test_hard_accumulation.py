@@ -20,7 +20,8 @@ from mfpipe.plan import (
     resolvable_frames,
 )
 from mfpipe.prepare import prepare_scene
-from mfpipe.schemas import Pipeline, srgb_to_linear
+from mfpipe.schemas import Pipeline
+from mfpipe.srgb import srgb_to_linear
 
 from .conftest import boxes_pipeline
 

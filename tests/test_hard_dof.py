@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 import mfpipe
-from mfpipe.schemas import srgb_to_linear
+from mfpipe.srgb import srgb_to_linear
 
 from .conftest import boxes_pipeline
 

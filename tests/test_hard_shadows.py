@@ -18,7 +18,7 @@ import pytest
 
 import mfpipe
 from mfpipe import plan as planner
-from mfpipe.schemas import srgb_to_linear
+from mfpipe.srgb import srgb_to_linear
 
 from .conftest import boxes_pipeline, ground_hits
 

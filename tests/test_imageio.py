@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 
 from mfpipe.errors import OutputError
-from mfpipe.imageio import check_output, linear_to_srgb, read_image, write_image
+from mfpipe.imageio import check_output, read_image, write_image
+from mfpipe.srgb import linear_to_srgb
 
 
 def ramp() -> np.ndarray:
@@ -34,6 +35,27 @@ def test_exr_stores_linear_float_exactly(tmp_path: Path) -> None:
     """EXR is float32 linear: bit-exact round trip."""
     pixels, _ = read_image(write_image(tmp_path / "a.exr", ramp()))
     np.testing.assert_array_equal(pixels, ramp())
+
+
+@pytest.mark.parametrize(
+    ("suffix", "space"), [(".png", "sRGB"), (".tif", "sRGB"), (".exr", "lin_rec709")]
+)
+def test_files_declare_their_colour_space(tmp_path: Path, suffix: str, space: str) -> None:
+    """Read back with OpenImageIO, each file names its colour space: PNG by its sRGB chunk,
+    16-bit TIFF by the Exif ColorSpace tag (1 = sRGB; the old files said nothing), EXR linear
+    Rec.709 by its colorInteropID; and the same image still gives the same bytes."""
+    import OpenImageIO as oiio
+
+    path = write_image(tmp_path / f"a{suffix}", ramp())
+    first = path.read_bytes()
+    assert write_image(path, ramp()).read_bytes() == first
+    inp = oiio.ImageInput.open(str(path))
+    spec = inp.spec()
+    inp.close()
+    declared = spec.getattribute("oiio:ColorSpace")
+    assert declared and oiio.ColorConfig().equivalent(declared, space), declared
+    if suffix == ".tif":
+        assert spec.getattribute("Exif:ColorSpace") == 1
 
 
 def test_unknown_extension_and_missing_folder_are_refused(tmp_path: Path) -> None:

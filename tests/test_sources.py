@@ -19,9 +19,10 @@ from mfpipe.loader import validate
 from mfpipe.prepare import face_normals, prepare_scene
 from mfpipe.schemas.layers import Layer
 from mfpipe.sources import DataWarning, Triangles, build_layer
-from mfpipe.sources.colormaps import CONTINUOUS, srgb_to_linear
+from mfpipe.sources.colormaps import stops
 from mfpipe.sources.geo import EARTH_RADIUS, transverse_mercator
 from mfpipe.sources.layout import slice_and_dice, squarify
+from mfpipe.srgb import srgb_to_linear
 
 DATA = Path(__file__).parent.parent / "examples" / "data"
 GEOJSON = DATA / "montreal-election-2013.geojson"
@@ -162,7 +163,7 @@ def test_colormap_ends_and_reverse_and_clamped_range() -> None:
         spec = points([0, 1], [0, 1], v=[-5, 15])
         spec["color"] = {"field": "v", "colormap": "magma", "range": [0, 10], "reverse": reverse}
         tri = quiet_build(spec)
-        ends = srgb_to_linear(CONTINUOUS["magma"][[0, -1]])
+        ends = srgb_to_linear(stops("magma")[[0, -1]])
         ends = ends[::-1] if reverse else ends
         assert np.isclose(tri.colors[0], ends[0]).all()  # cell of the first point comes first
         assert np.isclose(tri.colors[-1], ends[1]).all()

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..schemas import BoxesLayer, srgb_to_linear
+from ..schemas import BoxesLayer
+from ..srgb import srgb_to_linear
 from .triangles import Triangles
 
 # Corner k of the unit box has offsets (k & 1, (k >> 1) & 1, (k >> 2) & 1) along (x, y, z).
@@ -45,14 +46,14 @@ def boxes_layer(layer: BoxesLayer) -> Triangles:
     boxes = layer.boxes
     if isinstance(boxes, list):
         table = np.array([[b.x, b.y, b.z, b.width, b.depth, b.height] for b in boxes], np.float64)
-        colors = np.array([srgb_to_linear(b.color) for b in boxes], np.float64)
+        colors = srgb_to_linear([b.color for b in boxes])
     else:
         count = len(boxes.x)
         z = boxes.z if boxes.z is not None else [0.0] * count
         table = np.column_stack([boxes.x, boxes.y, z, boxes.width, boxes.depth, boxes.height])
         table = table.astype(np.float64)
         if isinstance(boxes.color, list):
-            colors = np.array([srgb_to_linear(c) for c in boxes.color], np.float64)
+            colors = srgb_to_linear(boxes.color)
         else:
             colors = np.tile(srgb_to_linear(boxes.color), (count, 1))
     return box_triangles(table[:, :3], table[:, 3:], colors)

@@ -10,8 +10,9 @@ from __future__ import annotations
 import numpy as np
 
 from ..schemas.layers import GeneratedLayer
+from ..srgb import srgb_to_linear
 from .boxes import box_triangles
-from .colormaps import sample, srgb_to_linear
+from .colormaps import sample
 from .triangles import Triangles
 
 LOTS_PER_BLOCK = 8

@@ -11,9 +11,9 @@ from collections import Counter
 
 import numpy as np
 
-from ..schemas import srgb_to_linear as srgb_to_linear_one
 from ..schemas.layers import ColorMapping, ColorSpec, HeightMapping, HeightSpec
-from .colormaps import CATEGORICAL, sample, srgb_to_linear
+from ..srgb import srgb_to_linear
+from .colormaps import CATEGORICAL, sample
 from .notes import note
 from .tabular import Table
 
@@ -93,7 +93,7 @@ def _categories(table: Table, spec: ColorMapping) -> np.ndarray:
 def colors(spec: ColorSpec, table: Table) -> np.ndarray:
     """(N, 3) linear RGB: a constant, or the mapped field (missing_color where missing)."""
     if not isinstance(spec, ColorMapping):
-        return np.tile(srgb_to_linear_one(spec), (table.rows, 1))
+        return np.tile(srgb_to_linear(spec), (table.rows, 1))
     if spec.colormap == "categorical":
         srgb = _categories(table, spec)
     else:

@@ -14,7 +14,8 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import SceneError
-from ..schemas import MeshLayer, srgb_to_linear
+from ..schemas import MeshLayer
+from ..srgb import srgb_to_linear
 from .triangles import Triangles
 
 

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import SceneError
-from ..schemas import srgb_to_linear
 from ..schemas.layers import TreemapLayer
+from ..srgb import srgb_to_linear
 from .boxes import box_triangles
 from .hierarchy import read_tree
 from .layout import layout_tree, summed
