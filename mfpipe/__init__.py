@@ -1,5 +1,13 @@
 """mfpipe: declarative progressive multi-frame rendering with interchangeable backends."""
 
+from importlib.metadata import PackageNotFoundError, version
+
+try:
+    __version__ = version("mfpipe")
+    """The installed distribution's version (pyproject.toml's)."""
+except PackageNotFoundError:  # imported from a source tree that was never installed
+    __version__ = "0+unknown"
+
 from .api import Progress, Result, progressive, render
 from .errors import BackendUnavailable, MfpipeError, OutputError, PipelineError, SceneError
 from .loader import load
@@ -15,6 +23,7 @@ __all__ = [
     "Renderer",
     "Result",
     "SceneError",
+    "__version__",
     "load",
     "progressive",
     "render",

@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import io
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
+from .imageio import encode, write_image
 from .plan import Plan
 from .scheduler import Renderer
 from .schemas import Pipeline
@@ -34,6 +36,21 @@ class Result:
     def frames(self) -> int:
         """Intermediate frames accumulated."""
         return len(self.frame_times)
+
+    def save(self, path: str | Path) -> Path:
+        """Write the image atomically; the extension picks the format (.png and .tif sRGB,
+        .exr linear), with the backend and frame count in the file's metadata."""
+        meta = {"backend": self.backend, "frames": self.frames, "frames_planned": self.plan.frames}
+        return write_image(path, self.image, meta)
+
+    def _repr_png_(self) -> bytes:
+        """The image as sRGB PNG bytes, so a notebook shows a Result as a picture."""
+        from matplotlib.image import imsave
+
+        pixels = np.round(encode(self.image, ".png") * 255.0).astype(np.uint8)
+        buffer = io.BytesIO()
+        imsave(buffer, pixels, format="png")
+        return buffer.getvalue()
 
 
 @dataclass

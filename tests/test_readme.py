@@ -33,3 +33,17 @@ def test_ci_runs_the_readme_commands() -> None:
     for marker in ("<!-- setup-command -->", "<!-- test-command -->"):
         after = README.split(marker, 1)[1].lstrip().splitlines()
         assert after[0] == "```bash" and after[1].strip() and after[2] == "```"
+
+
+def test_readme_python_example_runs_as_written(tmp_path: Path, monkeypatch, capsys) -> None:
+    """The Python block under "From Python" runs unchanged (from a folder with examples/, as
+    the repository's root), writes its image and leaves a finished multi-frame."""
+    block = re.search(r"From Python.*?```python\n(.*?)```", README, re.S).group(1)
+    (tmp_path / "examples").symlink_to(ROOT / "examples")
+    monkeypatch.chdir(tmp_path)
+    names: dict = {}
+    exec(compile(block, "README.md", "exec"), names)
+    assert (tmp_path / "voronoi.png").stat().st_size > 0
+    assert names["result"].frames == 32 and names["image"].shape == (180, 320, 4)
+    assert names["r"].frame == 16
+    assert capsys.readouterr().out.splitlines()[-1].startswith("8/8: ")
