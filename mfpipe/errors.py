@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+from collections.abc import Iterator
+from contextlib import contextmanager
+
 
 class MfpipeError(Exception):
     """Base of every error mfpipe raises on purpose (the CLI prints it without a traceback)."""
@@ -17,7 +20,28 @@ class PipelineError(MfpipeError):
 
 
 class SceneError(MfpipeError):
-    """Scene data that cannot be turned into geometry (missing file, not a mesh, empty scene)."""
+    """Scene data that cannot be turned into geometry (missing file, not a mesh, empty scene).
+
+    ``field`` is the layer field the error is about, as a path inside the layer (e.g.
+    ``("color", "field")``), or None; it names the field in `mfpipe validate` and leaves the
+    message as it is.
+    """
+
+    def __init__(self, message: str, field: tuple[str | int, ...] | None = None) -> None:
+        super().__init__(message)
+        self.field = field
+
+
+@contextmanager
+def about_field(*field: str | int) -> Iterator[None]:
+    """Mark a SceneError raised inside the block as about this layer field (unless the raise
+    site named a field already)."""
+    try:
+        yield
+    except SceneError as exc:
+        if exc.field is None:
+            exc.field = field
+        raise
 
 
 class BackendUnavailable(MfpipeError):

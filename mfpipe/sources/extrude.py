@@ -10,7 +10,7 @@ import shapely
 from shapely.errors import GEOSException
 from shapely.geometry import shape
 
-from ..errors import SceneError
+from ..errors import SceneError, about_field
 from ..schemas.layers import CsvJoin, ExtrudeLayer
 from .geo import transverse_mercator
 from .mapping import colors, heights
@@ -27,7 +27,7 @@ def _features(path: Path) -> list[dict]:
     try:
         data = json.loads(path.read_text(encoding="utf-8"))
     except (OSError, UnicodeDecodeError, json.JSONDecodeError, RecursionError) as exc:
-        raise SceneError(f"{path}: cannot be read as GeoJSON ({exc})") from exc
+        raise SceneError(f"{path}: cannot be read as GeoJSON ({exc})", ("path",)) from exc
     kind = data.get("type") if isinstance(data, dict) else None
     if kind == "FeatureCollection" and isinstance(data.get("features"), list):
         return data["features"]
@@ -35,7 +35,9 @@ def _features(path: Path) -> list[dict]:
         return [data]
     if kind in (*POLYGONAL, "GeometryCollection"):
         return [{"type": "Feature", "geometry": data, "properties": {}}]
-    raise SceneError(f"{path}: not GeoJSON (expected a FeatureCollection, Feature or geometry)")
+    raise SceneError(
+        f"{path}: not GeoJSON (expected a FeatureCollection, Feature or geometry)", ("path",)
+    )
 
 
 def _collection(collection: shapely.GeometryCollection) -> tuple[shapely.Geometry, bool]:
@@ -78,7 +80,8 @@ def _polygons(path: Path, features: list[dict]) -> tuple[list, list[dict], list[
         if properties is not None and not isinstance(properties, dict):
             raise SceneError(
                 f"{path}: feature {number} has properties of type {type(properties).__name__} "
-                f"({json.dumps(properties)[:40]}); GeoJSON properties are an object or null"
+                f"({json.dumps(properties)[:40]}); GeoJSON properties are an object or null",
+                ("path",),
             )
         geometries.append(polygon)
         record = dict(properties or {})
@@ -94,7 +97,7 @@ def _polygons(path: Path, features: list[dict]) -> tuple[list, list[dict], list[
     if skipped:
         note(f"{path}: skipped {skipped} features without a readable polygon")
     if not geometries:
-        raise SceneError(f"{path}: no feature has a polygon or multipolygon")
+        raise SceneError(f"{path}: no feature has a polygon or multipolygon", ("path",))
     return geometries, records, numbers
 
 
@@ -106,14 +109,15 @@ def _project(path: Path, geometries: np.ndarray, projection: str) -> np.ndarray:
     geometries = shapely.force_2d(geometries)
     coords = shapely.get_coordinates(geometries)
     if not np.isfinite(coords).all():
-        raise SceneError(f"{path}: coordinates contain NaN or infinity")
+        raise SceneError(f"{path}: coordinates contain NaN or infinity", ("path",))
     if projection == "none":
         return geometries
     if (np.abs(coords[:, 0]) > 180.0).any() or (np.abs(coords[:, 1]) > 90.0).any():
         raise SceneError(
             f"{path}: coordinates are not longitude/latitude degrees (x spans "
             f"{coords[:, 0].min():.6g}..{coords[:, 0].max():.6g}); if they are metres already, "
-            "set projection: none"
+            "set projection: none",
+            ("projection",),
         )
     centre = (coords.min(axis=0) + coords.max(axis=0)) / 2
     return shapely.transform(geometries, lambda xy: transverse_mercator(xy, centre))
@@ -142,21 +146,25 @@ def _repaired(path: Path, geometries: np.ndarray, numbers: list[int]) -> np.ndar
 
 def _join(join: CsvJoin, records: list[dict], source: str) -> list[dict]:
     """Records with the CSV's columns added where the feature's key matches a row's."""
-    table = read_csv(join.path)
+    with about_field("join", "path"):
+        table = read_csv(join.path)
     key = join.property or join.column
-    keys = [str(k).strip() for k in table.column(join.column)]
+    with about_field("join", "column"):
+        keys = [str(k).strip() for k in table.column(join.column)]
     rows: dict[str, int] = {}
     for i, value in enumerate(keys):
         if value in rows:
             raise SceneError(
                 f"{join.path}: key {value!r} of column {join.column!r} appears "
-                f"twice ({table.row_name(rows[value])} and {table.row_name(i)})"
+                f"twice ({table.row_name(rows[value])} and {table.row_name(i)})",
+                ("join", "column"),
             )
         rows[value] = i
     if not any(key in record for record in records):
         fields = ", ".join(sorted({k for r in records for k in r})) or "none"
         raise SceneError(
-            f"{source}: no feature property {key!r} to join on; the properties are: {fields}"
+            f"{source}: no feature property {key!r} to join on; the properties are: {fields}",
+            ("join", "property" if join.property else "column"),
         )
     matched = [rows.get(str(record.get(key, "")).strip()) for record in records]
     unmatched = [str(r.get(key)) for r, m in zip(records, matched, strict=True) if m is None]
@@ -189,7 +197,8 @@ def extrude_layer(layer: ExtrudeLayer) -> Triangles:
     if layer.join is not None:
         records = _join(layer.join, records, source)
     table = from_records(source, records, lambda i: f"feature {numbers[i]}")
-    height = heights(layer.height, table)
-    return prism_triangles(
-        geometries, np.full(len(height), layer.base), height, colors(layer.color, table)
-    )
+    with about_field("height", "field"):
+        height = heights(layer.height, table)
+    with about_field("color", "field"):
+        colour = colors(layer.color, table)
+    return prism_triangles(geometries, np.full(len(height), layer.base), height, colour)

@@ -5,13 +5,14 @@ from __future__ import annotations
 import json
 import os
 import re
+from collections.abc import Mapping
 from dataclasses import dataclass
 from fnmatch import translate
 from pathlib import Path
 
 import numpy as np
 
-from ..errors import SceneError
+from ..errors import SceneError, about_field
 from ..schemas.layers import CsvTree, DirectoryTree, JsonTree, TreeSource
 from .notes import note
 from .tabular import Table, from_records, read_csv
@@ -41,7 +42,9 @@ def from_paths(paths: list[tuple[str, ...]], table: Table) -> Tree:
     leaves = np.empty(len(paths), np.int64)
     for k, parts in enumerate(paths):
         if not parts:
-            raise SceneError(f"{table.source}: {table.row_name(k)} has an empty path")
+            raise SceneError(
+                f"{table.source}: {table.row_name(k)} has an empty path", ("source", "path_column")
+            )
         for depth in range(1, len(parts)):
             prefix = parts[:depth]
             if prefix not in groups:
@@ -69,7 +72,9 @@ def _walk_directory(source: DirectoryTree, need_lines: bool) -> Tree:
     try:
         info = root.stat()
     except OSError as exc:
-        raise SceneError(f"{root}: the folder cannot be read: {exc.strerror or exc}") from exc
+        raise SceneError(
+            f"{root}: the folder cannot be read: {exc.strerror or exc}", ("source", "path")
+        ) from exc
     visited = {(info.st_dev, info.st_ino)}
     stack: list[tuple[str, tuple[str, ...]]] = [(str(root), ())]
     follow = source.follow_symlinks
@@ -84,7 +89,7 @@ def _walk_directory(source: DirectoryTree, need_lines: bool) -> Tree:
             if not parts:  # the root itself: nothing to map
                 _note_skipped(root, skipped)
                 raise SceneError(
-                    f"{root}: the folder cannot be read: {exc.strerror or exc}"
+                    f"{root}: the folder cannot be read: {exc.strerror or exc}", ("source", "path")
                 ) from exc
             continue
         for entry in entries:
@@ -118,7 +123,8 @@ def _walk_directory(source: DirectoryTree, need_lines: bool) -> Tree:
                     if len(records) > source.max_files:
                         raise SceneError(
                             f"{root}: more than {source.max_files} files; choose a smaller "
-                            "folder, exclude some names, or raise max_files"
+                            "folder, exclude some names, or raise max_files",
+                            ("source", "max_files"),
                         )
                 else:
                     skipped["special"] += 1
@@ -128,7 +134,8 @@ def _walk_directory(source: DirectoryTree, need_lines: bool) -> Tree:
     if not records:
         raise SceneError(
             f"{root}: the folder holds no files to map (after excluding "
-            f"{', '.join(source.exclude) or 'nothing'})"
+            f"{', '.join(source.exclude) or 'nothing'})",
+            ("source", "path"),
         )
     order = sorted(range(len(paths)), key=paths.__getitem__)
     table = from_records(str(root), [records[k] for k in order], lambda i: f"file {i + 1}")
@@ -150,10 +157,14 @@ def _note_skipped(root: Path, skipped: dict[str, int]) -> None:
 
 def _csv_tree(source: CsvTree) -> Tree:
     """One leaf per CSV row, placed by its path column."""
-    table = read_csv(source.path)
+    with about_field("source", "path"):
+        table = read_csv(source.path)
     if table.rows == 0:
-        raise SceneError(f"{source.path}: the CSV file has a header but no rows")
-    cells = table.column(source.path_column)
+        raise SceneError(
+            f"{source.path}: the CSV file has a header but no rows", ("source", "path")
+        )
+    with about_field("source", "path_column"):
+        cells = table.column(source.path_column)
     paths = [tuple(p for p in str(c).strip().split(source.separator) if p) for c in cells]
     return from_paths(paths, table)
 
@@ -194,16 +205,19 @@ def _json_tree(source: JsonTree) -> Tree:
     return from_paths(paths, table)
 
 
-def read_tree(source: TreeSource, fields: set[str]) -> Tree:
-    """The hierarchy of a treemap source; fields are the names the mappings read."""
+def read_tree(source: TreeSource, fields: Mapping[str, tuple[str | int, ...]]) -> Tree:
+    """The hierarchy of a treemap source; fields: the names the mappings read, each with the
+    layer field that names it (for a SceneError about a name a folder does not have)."""
     if isinstance(source, DirectoryTree):
-        unknown = sorted(fields - set(DIRECTORY_FIELDS))
+        unknown = sorted(set(fields) - set(DIRECTORY_FIELDS))
         if unknown:
             raise SceneError(
                 f"{source.path}: no field {unknown[0]!r}; a folder's fields are: "
-                f"{', '.join(DIRECTORY_FIELDS)}"
+                f"{', '.join(DIRECTORY_FIELDS)}",
+                fields[unknown[0]],
             )
         return _walk_directory(source, "lines" in fields)
     if isinstance(source, CsvTree):
         return _csv_tree(source)
-    return _json_tree(source)
+    with about_field("source", "path"):
+        return _json_tree(source)

@@ -103,9 +103,3 @@ def colors(spec: ColorSpec, table: Table) -> np.ndarray:
         srgb = np.where(np.isnan(t)[:, None], np.nan, sample(spec.colormap, np.nan_to_num(t)))
     srgb = np.where(np.isnan(srgb), np.asarray(spec.missing_color), srgb)
     return srgb_to_linear(srgb)
-
-
-def fields_used(*specs: object) -> set[str]:
-    """Names of the fields that height/colour specs (or plain field names) read."""
-    names = {getattr(spec, "field", spec) for spec in specs}
-    return {name for name in names if isinstance(name, str)}

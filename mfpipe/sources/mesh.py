@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import SceneError
+from ..errors import SceneError, about_field
 from ..schemas import MeshLayer
 from ..srgb import srgb_to_linear
 from .triangles import Triangles
@@ -45,6 +45,12 @@ def _check_off(path: Path) -> None:
 
 def mesh_layer(layer: MeshLayer) -> Triangles:
     """The triangles of a `mesh` layer: the file's faces, scaled, turned z-up, translated."""
+    with about_field("path"):  # every error of reading the file is about its path
+        return _mesh_triangles(layer)
+
+
+def _mesh_triangles(layer: MeshLayer) -> Triangles:
+    """mesh_layer's work: read, check, transform."""
     import trimesh
 
     try:

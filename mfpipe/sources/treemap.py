@@ -4,13 +4,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..errors import SceneError
+from ..errors import SceneError, about_field
 from ..schemas.layers import TreemapLayer
 from ..srgb import srgb_to_linear
 from .boxes import box_triangles
 from .hierarchy import read_tree
 from .layout import layout_tree, summed
-from .mapping import colors, fields_used, heights
+from .mapping import colors, heights
 from .notes import note
 from .tabular import Table
 from .triangles import Triangles
@@ -23,11 +23,14 @@ def _leaf_areas(layer: TreemapLayer, table: Table) -> np.ndarray:
     however large the field's values (two leaves of 1e308 would overflow float64)."""
     if layer.area is None:
         return np.ones(table.rows)
-    areas = table.numbers(layer.area)  # finite or NaN: infinite cells are SceneErrors
+    with about_field("area"):
+        areas = table.numbers(layer.area)  # finite or NaN: infinite cells are SceneErrors
     negative = np.flatnonzero(areas < 0.0)
     if len(negative):
         where = table.row_name(int(negative[0]))
-        raise SceneError(f"{table.source}: area field {layer.area!r} is negative at {where}")
+        raise SceneError(
+            f"{table.source}: area field {layer.area!r} is negative at {where}", ("area",)
+        )
     areas = np.nan_to_num(areas, nan=0.0)
     largest = float(areas.max()) if len(areas) else 0.0
     return areas / largest if largest > 0.0 else areas
@@ -43,11 +46,20 @@ def _tree_depths(parent: np.ndarray) -> np.ndarray:
 
 def treemap_layer(layer: TreemapLayer) -> Triangles:
     """The triangles of a `treemap` layer: a box per leaf with space, a plinth per group."""
-    tree = read_tree(layer.source, fields_used(layer.area, layer.height, layer.color))
+    used = [
+        (layer.area, ("area",)),
+        (getattr(layer.height, "field", None), ("height", "field")),
+        (getattr(layer.color, "field", None), ("color", "field")),
+    ]
+    fields = {name: field for name, field in reversed(used) if isinstance(name, str)}
+    with about_field("source"):
+        tree = read_tree(layer.source, fields)
     table = tree.table
     areas = _leaf_areas(layer, table)
     if not (areas > 0.0).any():
-        raise SceneError(f"{table.source}: every leaf has zero or missing area {layer.area!r}")
+        raise SceneError(
+            f"{table.source}: every leaf has zero or missing area {layer.area!r}", ("area",)
+        )
     x, y = layer.origin
     rect = np.array([x, y, x + layer.size[0], y + layer.size[1]])
     rects, depth = layout_tree(tree, summed(tree, areas), rect, layer.layout, layer.padding)
@@ -71,7 +83,7 @@ def treemap_layer(layer: TreemapLayer) -> Triangles:
             "tiny beside the largest area); lower the padding or flatten the hierarchy"
         )
         if not leaf_drawn.any():
-            raise SceneError(f"{table.source}: no leaf can be drawn: {why}")
+            raise SceneError(f"{table.source}: no leaf can be drawn: {why}", ("padding",))
         note(f"{table.source}: {why}; they are not drawn")
     is_group = np.ones(len(tree.parent), bool)
     is_group[tree.leaves] = False
@@ -79,7 +91,8 @@ def treemap_layer(layer: TreemapLayer) -> Triangles:
     leaves = tree.leaves[leaf_drawn]
     leaf_z = (depth[leaves] * layer.level_height)[:, None]
     group_z = (depth[groups] * layer.level_height)[:, None]
-    leaf_h = heights(layer.height, table)[leaf_drawn][:, None]
+    with about_field("height", "field"):
+        leaf_h = heights(layer.height, table)[leaf_drawn][:, None]
     origin = np.vstack([
         np.hstack([rects[leaves, :2], leaf_z]),
         np.hstack([rects[groups, :2], group_z]),
@@ -89,5 +102,7 @@ def treemap_layer(layer: TreemapLayer) -> Triangles:
         np.hstack([footprint[groups], np.full((len(groups), 1), layer.level_height)]),
     ])  # fmt: skip
     plinth = np.tile(srgb_to_linear(layer.plinth_color), (len(groups), 1))
-    box_colors = np.vstack([colors(layer.color, table)[leaf_drawn], plinth])
+    with about_field("color", "field"):
+        leaf_colors = colors(layer.color, table)[leaf_drawn]
+    box_colors = np.vstack([leaf_colors, plinth])
     return box_triangles(origin, extent, box_colors)

@@ -6,7 +6,7 @@ import numpy as np
 import shapely
 from scipy.spatial import QhullError, Voronoi
 
-from ..errors import SceneError
+from ..errors import SceneError, about_field
 from ..schemas.layers import CsvPoints, PointSource, VoronoiLayer
 from .mapping import colors, heights
 from .notes import note
@@ -24,17 +24,24 @@ geometry is float32, below 3.4e38.)"""
 def _points(source: PointSource) -> tuple[np.ndarray, Table]:
     """(N, 2) float64 points and their table; missing or repeated points are errors."""
     if isinstance(source, CsvPoints):
-        table = read_csv(source.path)
-        xy = np.column_stack([table.numbers(source.x), table.numbers(source.y)])
+        with about_field("points", "path"):
+            table = read_csv(source.path)
+        with about_field("points", "x"):
+            xs = table.numbers(source.x)
+        with about_field("points", "y"):
+            ys = table.numbers(source.y)
+        xy = np.column_stack([xs, ys])
     else:
         columns = {"x": list(source.x), "y": list(source.y)} | source.fields
         table = Table("inline points", columns, len(source.x), lambda i: f"point {i + 1}")
         xy = np.column_stack([source.x, source.y]).astype(np.float64)
     if len(xy) == 0:
-        raise SceneError(f"{table.source}: there are no points")
+        raise SceneError(f"{table.source}: there are no points", ("points",))
     gaps = np.flatnonzero(np.isnan(xy).any(axis=1))
     if len(gaps):
-        raise SceneError(f"{table.source}: {table.row_name(int(gaps[0]))} has no x or y coordinate")
+        raise SceneError(
+            f"{table.source}: {table.row_name(int(gaps[0]))} has no x or y coordinate", ("points",)
+        )
     names = (source.x, source.y) if isinstance(source, CsvPoints) else ("x", "y")
     for k, name in enumerate(names):
         huge = np.flatnonzero(np.abs(xy[:, k]) > MAX_COORDINATE)
@@ -42,7 +49,8 @@ def _points(source: PointSource) -> tuple[np.ndarray, Table]:
             raise SceneError(
                 f"{table.source}: column {name!r} of {table.row_name(int(huge[0]))} is "
                 f"{xy[huge[0], k]:g}, beyond the ±{MAX_COORDINATE:g} a Voronoi diagram can "
-                "handle in float64"
+                "handle in float64",
+                ("points", "x" if k == 0 else "y"),
             )
     _, first, inverse = np.unique(xy, axis=0, return_index=True, return_inverse=True)
     repeated = np.flatnonzero(first[inverse.ravel()] != np.arange(len(xy)))
@@ -51,7 +59,8 @@ def _points(source: PointSource) -> tuple[np.ndarray, Table]:
         raise SceneError(
             f"{table.source}: {table.row_name(k)} repeats the point of "
             f"{table.row_name(int(first[inverse.ravel()[k]]))}; a Voronoi cell "
-            "needs distinct points"
+            "needs distinct points",
+            ("points",),
         )
     return xy, table
 
@@ -64,7 +73,7 @@ def _boundary(layer: VoronoiLayer, xy: np.ndarray) -> shapely.Geometry:
             polygon = shapely.make_valid(polygon, method="structure", keep_collapsed=False)
             note("voronoi boundary: the polygon was invalid and was repaired with make_valid")
         if polygon.area <= 0.0:
-            raise SceneError("voronoi boundary: the polygon has no area")
+            raise SceneError("voronoi boundary: the polygon has no area", ("boundary",))
         return polygon
     low, high = xy.min(axis=0), xy.max(axis=0)
     grow = layer.margin * max(float((high - low).max()), 1.0 if len(xy) == 1 else 0.0)
@@ -95,7 +104,8 @@ def _cells(xy: np.ndarray, boundary: shapely.Geometry) -> np.ndarray:
         reason = str(exc).strip().splitlines()[0]
         raise SceneError(
             f"voronoi: Qhull could not compute the cells of {len(xy)} points (nearly "
-            f"coincident or collinear for their extent?): {reason}"
+            f"coincident or collinear for their extent?): {reason}",
+            ("points",),
         ) from exc
     regions = [diagram.regions[r] for r in diagram.point_region[: len(xy)]]
     counts = np.array([len(r) for r in regions])
@@ -122,9 +132,8 @@ def voronoi_layer(layer: VoronoiLayer) -> Triangles:
             f"{table.source}: {empty} of {len(xy)} points have no cell (outside the boundary, "
             "or narrower than the gap)"
         )
-    return prism_triangles(
-        cells,
-        np.full(len(xy), layer.base),
-        heights(layer.height, table),
-        colors(layer.color, table),
-    )
+    with about_field("height", "field"):
+        height = heights(layer.height, table)
+    with about_field("color", "field"):
+        colour = colors(layer.color, table)
+    return prism_triangles(cells, np.full(len(xy), layer.base), height, colour)
