@@ -18,10 +18,12 @@ from typing import Any
 from .camera import camera_setup
 from .errors import OutputError, PipelineError, SceneError
 from .imageio import check_output
-from .loader import Loaded, cut, load_with_marks, printable
+from .loader import Loaded, load_with_marks
+from .parse import cut
 from .prepare import PreparedScene, prepare_scene
 from .schemas import Pipeline
 from .sources import build_layer
+from .yaml_marks import printable
 
 
 def _issue(loaded: Loaded, path: tuple[Any, ...], message: str) -> str:

@@ -10,7 +10,7 @@ from typing import Any
 import numpy as np
 
 from .errors import SceneError
-from .loader import parse_text, validate
+from .parse import parse_text, validate
 from .schemas import Pipeline
 
 DEFAULT_NAME = "default.yaml"

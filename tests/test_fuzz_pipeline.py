@@ -23,7 +23,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from mfpipe import PipelineError, load
-from mfpipe.loader import MAX_ISSUES
+from mfpipe.parse import MAX_ISSUES
 from mfpipe.schemas import Pipeline
 
 ROOT = Path(__file__).parent.parent

@@ -88,14 +88,14 @@ def yaml_loader(request: pytest.FixtureRequest, monkeypatch: pytest.MonkeyPatch)
     """Each hostile-document test runs with libyaml's loader and with PyYAML's Python one."""
     import yaml
 
-    from mfpipe import loader
+    from mfpipe import file_bounds
 
     if request.param == "libyaml":
         if not hasattr(yaml, "CSafeLoader"):
             pytest.skip("PyYAML was built without libyaml")
-        monkeypatch.setattr(loader, "YAML_LOADER", yaml.CSafeLoader)
+        monkeypatch.setattr(file_bounds, "YAML_LOADER", yaml.CSafeLoader)
     else:
-        monkeypatch.setattr(loader, "YAML_LOADER", yaml.SafeLoader)
+        monkeypatch.setattr(file_bounds, "YAML_LOADER", yaml.SafeLoader)
     return request.param
 
 
@@ -126,7 +126,7 @@ def test_billion_laughs_is_refused_before_expansion(tmp_path: Path, yaml_loader:
 
 def test_too_many_aliases_are_refused(tmp_path: Path, yaml_loader: str) -> None:
     """More than MAX_ALIASES uses of an alias: refused, the limit named."""
-    from mfpipe.loader import MAX_ALIASES
+    from mfpipe.file_bounds import MAX_ALIASES
 
     uses = ", ".join(["*c"] * (MAX_ALIASES + 1))
     (tmp_path / "p.yaml").write_text(f"c: &c 1\nd: [{uses}]\n" + BOX_LAYER)
@@ -173,7 +173,7 @@ def test_huge_file_is_refused_without_reading_it_all(tmp_path: Path) -> None:
     """A file beyond MAX_BYTES: refused naming the limit; a device or FIFO: not a regular file."""
     import os
 
-    from mfpipe.loader import MAX_BYTES
+    from mfpipe.file_bounds import MAX_BYTES
 
     (tmp_path / "p.yaml").write_text("# " + "x" * MAX_BYTES + "\n" + BOX_LAYER)
     assert _issues(tmp_path / "p.yaml") == [f"(file): larger than {MAX_BYTES} bytes"]
@@ -256,7 +256,7 @@ def test_control_characters_in_values_stay_on_one_line(tmp_path: Path) -> None:
 
 def test_thousands_of_errors_are_cut_short(tmp_path: Path) -> None:
     """1 000 bad boxes: the first MAX_ISSUES issues and a count of the rest."""
-    from mfpipe.loader import MAX_ISSUES
+    from mfpipe.parse import MAX_ISSUES
 
     boxes = [{"x": 0, "y": 0, "width": -1, "depth": 1, "height": 1}] * 1000
     (tmp_path / "p.json").write_text(
@@ -281,7 +281,7 @@ def test_too_many_values_are_refused_while_scanning(tmp_path: Path) -> None:
     takes about 7 s here)."""
     import time
 
-    from mfpipe.loader import MAX_NODES
+    from mfpipe.file_bounds import MAX_NODES
 
     (tmp_path / "p.yaml").write_text("frames: [" + "1," * (MAX_NODES + 1) + "]\n")
     started = time.perf_counter()
