@@ -1,6 +1,7 @@
 """Front door: square_kernel / disc_kernel pick a generator by kind, then order the set."""
 
 from collections.abc import Callable
+from functools import lru_cache
 from typing import Literal, get_args
 
 import numpy as np
@@ -58,5 +59,15 @@ def _build(
     seed = check_seed(seed)
     if kind not in table:
         raise ValueError(f"kind must be one of {KINDS}, got {kind!r}")
-    points = np.zeros((1, 2)) if n == 1 else table[kind](n, seed)
+    points = np.zeros((1, 2)) if n == 1 else _generated(table is _DISC, kind, n, seed)
     return order_points(points, order, seed, stream)
+
+
+@lru_cache(maxsize=2)
+def _generated(disc: bool, kind: str, n: int, seed: int) -> np.ndarray:
+    """The generated set, read-only (order_points copies it): a plan asks for the same disc
+    twice when depth of field and soft shadows share a kind and seed (only the order differs),
+    and a Poisson set of 2^20 points takes a second to throw."""
+    points = (_DISC if disc else _SQUARE)[kind](n, seed)
+    points.setflags(write=False)
+    return points

@@ -7,6 +7,9 @@ import numpy as np
 
 from .validation import check_count
 
+BLOCK = 1 << 18
+"""Samples computed per step (the output is written block by block)."""
+
 
 def spiral_kernel(samples_per_frame: int, spiral_turns: float, frames: int) -> np.ndarray:
     """Return (frames, m, 2) (angle, alpha), m=samples_per_frame; frame i gets s(j*frames + i).
@@ -21,7 +24,11 @@ def spiral_kernel(samples_per_frame: int, spiral_turns: float, frames: int) -> n
         raise ValueError(f"spiral_turns must be a real number, got {spiral_turns!r}")
     if not math.isfinite(spiral_turns):
         raise ValueError(f"spiral_turns must be finite, got {spiral_turns!r}")
-    k = np.arange(m)[None, :] * n + np.arange(n)[:, None]
-    alpha = (k + 0.5) / (m * n)
-    angle = alpha * float(spiral_turns) * 2.0 * np.pi
-    return np.stack((angle, alpha), axis=-1)
+    out = np.empty((n, m, 2))
+    rows = max(1, BLOCK // m)  # frames per block: the temporaries stay a few MB
+    for start in range(0, n, rows):
+        k = np.arange(m)[None, :] * n + np.arange(start, min(start + rows, n))[:, None]
+        alpha = (k + 0.5) / (m * n)
+        out[start : start + len(k), :, 0] = alpha * float(spiral_turns) * 2.0 * np.pi
+        out[start : start + len(k), :, 1] = alpha
+    return out

@@ -55,18 +55,39 @@ def normalize(v: np.ndarray) -> np.ndarray:
 
 
 def look_at(eye: np.ndarray, target: np.ndarray, up: np.ndarray) -> np.ndarray:
-    """World-to-view matrix (4x4, float64) of a camera at eye looking at target."""
+    """World-to-view matrix (4x4, float64) of a camera at eye looking at target.
+
+    Batched: eye, target and up of shape (..., 3) broadcast to (..., 4, 4) matrices. Each is
+    bit for bit what one camera alone gives: per matrix the same BLAS calls compute the
+    lengths (dot, as np.linalg.norm of a vector) and the translation (gemv).
+    """
     eye, target = np.asarray(eye, np.float64), np.asarray(target, np.float64)
-    forward = normalize(target - eye)
+    up = np.asarray(up, np.float64)
+    shape = np.broadcast_shapes(eye.shape, target.shape, up.shape)
+    eye, target, up = (np.broadcast_to(a, shape).reshape(-1, 3) for a in (eye, target, up))
+    forward = _unit_rows(target - eye)
     side = np.cross(forward, up)
-    if np.linalg.norm(side) < 1e-12:  # looking along up: pick any perpendicular
-        side = np.cross(forward, [1.0, 0.0, 0.0] if abs(forward[0]) < 0.9 else [0.0, 1.0, 0.0])
-    side = normalize(side)
+    flat = _row_norms(side) < 1e-12  # looking along up: pick any perpendicular
+    if np.any(flat):
+        other = np.where(np.abs(forward[flat, :1]) < 0.9, [1.0, 0.0, 0.0], [0.0, 1.0, 0.0])
+        side[flat] = np.cross(forward[flat], other)
+    side = _unit_rows(side)
     true_up = np.cross(side, forward)
-    m = np.eye(4)
-    m[0, :3], m[1, :3], m[2, :3] = side, true_up, -forward
-    m[:3, 3] = -m[:3, :3] @ eye
-    return m
+    m = np.zeros((len(eye), 4, 4))
+    m[:, 0, :3], m[:, 1, :3], m[:, 2, :3] = side, true_up, -forward
+    m[:, :3, 3] = np.matmul(-m[:, :3, :3], eye[:, :, None])[:, :, 0]
+    m[:, 3, 3] = 1.0
+    return m.reshape(*shape[:-1], 4, 4)
+
+
+def _row_norms(v: np.ndarray) -> np.ndarray:
+    """np.linalg.norm of each row of a (k, 3) array, as a single call computes it (BLAS dot)."""
+    return np.sqrt(np.matmul(v[:, None, :], v[:, :, None])[:, 0, 0])
+
+
+def _unit_rows(v: np.ndarray) -> np.ndarray:
+    """normalize() of each row of a (k, 3) array."""
+    return v / _row_norms(v)[:, None]
 
 
 def perspective(fov_deg: float, aspect: float, near: float, far: float) -> np.ndarray:

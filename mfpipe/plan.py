@@ -161,15 +161,21 @@ class Plan:
         }
 
 
+LIGHT_BLOCK = 1 << 16
+"""Light directions per batched look_at in _light_matrices."""
+
+
 def _light_matrices(direction: np.ndarray, scene: PreparedScene) -> np.ndarray:
     """Orthographic light view-projection per direction, fitted to the scene's bounding sphere."""
     centre = scene.bounds.mean(axis=0)
     radius = max(0.5 * float(np.linalg.norm(scene.bounds[1] - scene.bounds[0])), 1e-6)
     proj = cv.orthographic(radius, radius, 0.0, 2.0 * radius)
+    direction = np.asarray(direction, np.float64)
     out = np.empty((len(direction), 4, 4))
-    for k, d in enumerate(direction):
-        up = np.array([0.0, 0.0, 1.0]) if abs(d[2]) < 0.999 else np.array([0.0, 1.0, 0.0])
-        out[k] = proj @ cv.look_at(centre + d * radius, centre, up)
+    for start in range(0, len(direction), LIGHT_BLOCK):  # blocks bound the temporaries
+        d = direction[start : start + LIGHT_BLOCK]
+        up = np.where(np.abs(d[:, 2:]) < 0.999, [0.0, 0.0, 1.0], [0.0, 1.0, 0.0])
+        out[start : start + len(d)] = proj @ cv.look_at(centre + d * radius, centre, up)
     return out
 
 
@@ -264,7 +270,7 @@ def make_plan(pipeline: Pipeline, scene: PreparedScene, frames: int | None = Non
 
     ssao_samples = np.zeros((n, 0, 2))
     if isinstance(ssao, SSAO):
-        ssao_samples = spiral_kernel(ssao.samples_per_frame, ssao.spiral_turns, n).copy()
+        ssao_samples = spiral_kernel(ssao.samples_per_frame, ssao.spiral_turns, n)
         if ssao.kernel.order == "sequential":  # frame i gets s(i*m + j) instead of s(j*n + i)
             flat = ssao_samples.transpose(1, 0, 2).reshape(-1, 2)
             ssao_samples = flat.reshape(n, ssao.samples_per_frame, 2)

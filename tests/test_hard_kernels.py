@@ -134,3 +134,90 @@ def test_planned_ssao_slices_cover_the_spiral_once_for_awkward_splits(
     np.testing.assert_array_equal(index, expected)
     if order == "interleaved":
         np.testing.assert_array_equal(np.floor(samples[..., 1] * m), slots)
+
+
+def reference_dart_throw(n: int, seed: int, radius: float, sample) -> tuple[np.ndarray, float]:
+    """Dart throwing as first written (one k-d tree over all kept points per batch, the batch's
+    own conflicts resolved in a Python loop): the definition the fast version must reproduce."""
+    from scipy.spatial import cKDTree
+
+    from mfpipe.kernels import poisson
+
+    rng = np.random.default_rng(seed)
+    points = np.empty((0, 2), dtype=np.float64)
+    budget = poisson.DARTS_PER_POINT * n + poisson.DART_FLOOR
+    thrown = 0
+    while len(points) < n:
+        if thrown >= budget:
+            radius *= poisson.SHRINK
+            thrown = 0
+        batch = max(poisson.MIN_BATCH, 2 * (n - len(points)))
+        darts = sample(rng, batch)
+        thrown += batch
+        if len(points):
+            nearest, _ = cKDTree(points).query(darts, distance_upper_bound=radius)
+            darts = darts[nearest >= radius]
+        keep = np.ones(len(darts), dtype=bool)
+        if len(darts) > 1:
+            pairs = cKDTree(darts).query_pairs(radius, output_type="ndarray")
+            for first, second in pairs[np.argsort(pairs[:, 1], kind="stable")].tolist():
+                if keep[first]:
+                    keep[second] = False
+        darts = darts[keep]
+        points = np.concatenate((points, darts[: n - len(points)]))
+    return points, radius
+
+
+@pytest.mark.parametrize("domain", ["square", "disc"])
+@pytest.mark.parametrize("small_steps", [False, True])
+def test_poisson_sets_equal_the_reference_dart_throwing_bit_for_bit(
+    domain: str, small_steps: bool, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Grid, k-d tree fallback, threads: the points and radius are those of the reference.
+
+    Rendered images depend on every bit of the samples. Sizes and start radii cover the
+    default radius (grid), oversized ones (many shrinks, each re-indexing the grid) and tiny
+    ones (the grid would be too large: k-d trees); small_steps forces the cell-by-cell grid
+    pass, the dart slices on threads and the sorted-cell pair search at these sizes.
+    """
+    from mfpipe.kernels import poisson
+    from mfpipe.kernels.uniform import draw_disc, draw_square
+
+    if small_steps:
+        monkeypatch.setattr(poisson, "SMALL_BATCH", 0)
+        monkeypatch.setattr(poisson, "MIN_PART", 8)
+    make = poisson.poisson_square if domain == "square" else poisson.poisson_disc
+    sample = draw_square if domain == "square" else draw_disc
+    area = 1.0 if domain == "square" else math.pi
+    seeds = (0,) if small_steps else (0, 5)
+    cases = [(n, seed, None) for n in (2, 3, 7, 64, 257, 1021, 4096) for seed in seeds]
+    cases += [(300, 3, 0.05)]
+    if not small_steps:
+        cases += [(64, 1, 0.4), (50, 2, 0.5), (64, 4, 1e-5), (2000, 6, 2e-6)]
+    for n, seed, radius in cases:
+        start = poisson.poisson_radius(n, area) if radius is None else radius
+        points, used = make(n, seed, radius)
+        want, want_radius = reference_dart_throw(n, seed, start, sample)
+        assert used == want_radius, (n, seed, radius)
+        np.testing.assert_array_equal(points, want, err_msg=f"n={n} seed={seed} r={radius}")
+
+
+@pytest.mark.parametrize("kind", [k for k in kernels.KINDS if k != "poisson"])
+def test_every_other_kind_gives_the_largest_allowed_count(kind: str) -> None:
+    """2^20 points (the schema's largest frame count) in their domain, finite, distinct.
+
+    Poisson at this size is planned in tests/test_plan.py (the default pipeline's kernels).
+    """
+    n = 1 << 20
+    for domain, make in DOMAINS.items():
+        points = make(kind, n, seed=1, order="centre_first")
+        assert points.shape == (n, 2) and np.all(np.isfinite(points))
+        if domain == "square":
+            assert np.all(np.abs(points) <= 0.5)
+        else:
+            assert np.all(np.einsum("ij,ij->i", points, points) <= 1.0 + 1e-12)
+        if kind != "uniform":  # uniform draws may repeat in principle
+            rows = points[np.lexsort((points[:, 1], points[:, 0]))]
+            assert not np.any(np.all(rows[1:] == rows[:-1], axis=1))
+    spiral = kernels.spiral_kernel(8, 7.0, n)
+    assert spiral.shape == (n, 8, 2) and np.all(np.isfinite(spiral))

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
@@ -158,3 +160,115 @@ def test_effects_with_equal_kernels_are_decorrelated(kind: str) -> None:
     aa, lens = plan.samples.ndc_offset[:, 0], plan.samples.coc[:, 0]
     assert abs(np.corrcoef(aa, lens)[0, 1]) < 0.35
     assert abs(np.corrcoef(aa, plan.samples.light_dir[:, 0])[0, 1]) < 0.35
+
+
+def reference_look_at(eye: np.ndarray, target: np.ndarray, up: np.ndarray) -> np.ndarray:
+    """look_at for one camera as first written (the light matrices of every image so far)."""
+
+    def normalize(v: np.ndarray) -> np.ndarray:
+        v = np.asarray(v, dtype=np.float64)
+        return v / np.linalg.norm(v)
+
+    eye, target = np.asarray(eye, np.float64), np.asarray(target, np.float64)
+    forward = normalize(target - eye)
+    side = np.cross(forward, up)
+    if np.linalg.norm(side) < 1e-12:
+        side = np.cross(forward, [1.0, 0.0, 0.0] if abs(forward[0]) < 0.9 else [0.0, 1.0, 0.0])
+    side = normalize(side)
+    true_up = np.cross(side, forward)
+    m = np.eye(4)
+    m[0, :3], m[1, :3], m[2, :3] = side, true_up, -forward
+    m[:3, 3] = -m[:3, :3] @ eye
+    return m
+
+
+def test_light_matrices_equal_the_per_direction_look_at_product_bit_for_bit() -> None:
+    """_light_matrices (batched) is, matrix by matrix, proj @ look_at of that one direction.
+
+    Random unit directions, near-vertical ones (|d_z| >= 0.999, where the up vector switches
+    from z to y) and the boundary itself; compared with the one-camera look_at as first written
+    and with the current one called per direction. Every bit counts: shadows are tested in
+    rendered images that must not change.
+    """
+    from mfpipe import conventions as cv
+    from mfpipe.plan import _light_matrices
+
+    rng = np.random.default_rng(12)
+    spread = rng.normal(size=(1000, 3))
+    steep = rng.normal(size=(600, 3)) * [0.03, 0.03, 1.0]
+    edge = np.array([[math.sqrt(1 - 0.999**2), 0.0, 0.999], [0.0, 0.0, 1.0], [0.0, 0.0, -1.0]])
+    directions = np.concatenate((spread, steep, -steep))
+    directions /= np.linalg.norm(directions, axis=1, keepdims=True)
+    directions = np.concatenate((directions, edge, np.nextafter(edge, 0.0)))
+    vertical = np.abs(directions[:, 2]) >= 0.999
+    assert 300 < vertical.sum() < len(directions) - 300
+    pipeline = load(boxes_pipeline(BOXES))
+    scene = prepare_scene(pipeline.scene)
+    centre = scene.bounds.mean(axis=0)
+    radius = max(0.5 * float(np.linalg.norm(scene.bounds[1] - scene.bounds[0])), 1e-6)
+    proj = cv.orthographic(radius, radius, 0.0, 2.0 * radius)
+    got = _light_matrices(directions, scene)
+    assert got.shape == (len(directions), 4, 4)
+    for d, matrix in zip(directions, got, strict=True):
+        up = np.array([0.0, 0.0, 1.0]) if abs(d[2]) < 0.999 else np.array([0.0, 1.0, 0.0])
+        eye = centre + d * radius
+        np.testing.assert_array_equal(matrix, proj @ reference_look_at(eye, centre, up))
+        np.testing.assert_array_equal(matrix, proj @ cv.look_at(eye, centre, up))
+
+
+def test_batched_look_at_equals_one_camera_at_a_time_even_looking_along_up() -> None:
+    """look_at over (k, 3) arrays gives each camera's matrix bit for bit, degenerate ones too."""
+    from mfpipe import conventions as cv
+
+    rng = np.random.default_rng(3)
+    eye = rng.normal(size=(600, 3)) * rng.choice([1e-3, 1.0, 1e4], size=(600, 1))
+    target = rng.normal(size=(600, 3))
+    up = rng.normal(size=(600, 3))
+    target[:200] = eye[:200] + np.array([0.0, 0.0, 2.0])  # looking straight along up = z
+    up[:200] = [0.0, 0.0, 1.0]
+    target[200:300] = eye[200:300] + np.array([3.0, 0.0, 0.0])  # along up = x: other fallback
+    up[200:300] = [1.0, 0.0, 0.0]
+    got = cv.look_at(eye, target, up)
+    assert got.shape == (600, 4, 4)
+    for k in range(600):
+        want = reference_look_at(eye[k], target[k], up[k])
+        np.testing.assert_array_equal(got[k], want)
+        np.testing.assert_array_equal(cv.look_at(eye[k], target[k], up[k]), want)
+
+
+def test_largest_allowed_frame_count_plans_finite_samples_of_the_right_shapes() -> None:
+    """The default pipeline (all four effects, Poisson kernels) at n = 2^20, the schema's max.
+
+    Planning this used to take minutes (a k-d tree rebuilt per dart batch, a Python loop per
+    frame for the light matrices); the time is reported, not asserted, in the commit message.
+    """
+    from mfpipe.default import default_pipeline
+    from mfpipe.errors import PipelineError
+    from mfpipe.scheduler import with_overrides
+
+    n = 1 << 20
+    with pytest.raises(PipelineError):
+        with_overrides(default_pipeline(), frames=n + 1)
+    pipeline = with_overrides(default_pipeline(), frames=n)
+    plan = make_plan(pipeline, prepare_scene(pipeline.scene))
+    s = plan.samples
+    m = pipeline.effect("ssao").samples_per_frame
+    assert plan.frames == n
+    assert plan.varying == {"ndc_offset", "coc", "light", "ssao"}
+    shapes = {
+        "ndc_offset": (n, 2),
+        "coc": (n, 2),
+        "light_dir": (n, 3),
+        "light_view_proj": (n, 4, 4),
+        "ssao": (n, m, 2),
+    }
+    for name, shape in shapes.items():
+        array = getattr(s, name)
+        assert array.shape == shape and array.dtype == np.float64, name
+        assert np.all(np.isfinite(array)), name
+    assert np.all(np.abs(s.ndc_offset * np.array(plan.size) / 2) <= 0.5)
+    assert len(np.unique(s.ndc_offset[:, 0])) == n  # distinct Poisson points, none dropped
+    np.testing.assert_allclose(np.linalg.norm(s.light_dir, axis=1), 1.0, rtol=1e-12)
+    assert math.isfinite(plan.shadow_bias) and plan.shadow_bias > 0
+    frame = s.frame(n - 1)
+    assert frame.light_view_proj.dtype == np.float32
