@@ -8,11 +8,11 @@ try:
 except PackageNotFoundError:  # imported from a source tree that was never installed
     __version__ = "0+unknown"
 
-from .api import Progress, Result, progressive, render
-from .errors import BackendUnavailable, MfpipeError, OutputError, PipelineError, SceneError
-from .loader import load
-from .scheduler import Renderer
-from .srgb import to_srgb
+from mfpipe.api import Progress, Result, progressive, render
+from mfpipe.errors import BackendUnavailable, MfpipeError, OutputError, PipelineError, SceneError
+from mfpipe.loader import load
+from mfpipe.scheduler import Renderer
+from mfpipe.srgb import to_srgb
 
 __all__ = [
     "BackendUnavailable",

@@ -19,12 +19,12 @@ from pathlib import Path
 
 import numpy as np
 
-from . import metrics, references
-from .imageio import atomic_path
-from .loader import load
-from .plots import plot_sweep
-from .scheduler import Renderer
-from .schemas import Pipeline
+from mfpipe import metrics, references
+from mfpipe.imageio import atomic_path
+from mfpipe.loader import load
+from mfpipe.plots import plot_sweep
+from mfpipe.scheduler import Renderer
+from mfpipe.schemas import Pipeline
 
 DEFAULT_FRAMES = (1, 2, 4, 8, 16, 32, 64, 128, 256)
 TARGET_PSNR = 40.0

@@ -9,10 +9,10 @@ from pathlib import Path
 
 import numpy as np
 
-from .imageio import encode, write_image
-from .plan import Plan
-from .scheduler import Renderer
-from .schemas import Pipeline
+from mfpipe.imageio import encode, write_image
+from mfpipe.plan import Plan
+from mfpipe.scheduler import Renderer
+from mfpipe.schemas import Pipeline
 
 PipelineLike = Pipeline | dict | str | Path
 

@@ -11,9 +11,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import conventions as cv
-from .prepare import PreparedScene
-from .schemas import Camera, DepthOfField, Pipeline
+from mfpipe import conventions as cv
+from mfpipe.prepare import PreparedScene
+from mfpipe.schemas import Camera, DepthOfField, Pipeline
 
 
 @dataclass(frozen=True)

@@ -15,15 +15,15 @@ import warnings
 from pathlib import Path
 from typing import Any
 
-from .camera import camera_setup
-from .errors import OutputError, PipelineError, SceneError
-from .imageio import check_output
-from .loader import Loaded, load_with_marks
-from .parse import cut
-from .prepare import PreparedScene, prepare_scene
-from .schemas import Pipeline
-from .sources import build_layer
-from .yaml_marks import printable
+from mfpipe.camera import camera_setup
+from mfpipe.errors import OutputError, PipelineError, SceneError
+from mfpipe.imageio import check_output
+from mfpipe.loader import Loaded, load_with_marks
+from mfpipe.parse import cut
+from mfpipe.prepare import PreparedScene, prepare_scene
+from mfpipe.schemas import Pipeline
+from mfpipe.sources import build_layer
+from mfpipe.yaml_marks import printable
 
 
 def _issue(loaded: Loaded, path: tuple[Any, ...], message: str) -> str:

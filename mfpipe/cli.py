@@ -14,13 +14,13 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import TextIO
 
-from . import __version__
-from . import backends as registry
-from .errors import MfpipeError
-from .loader import load
-from .schemas import Pipeline
-from .schemas.pipeline import MAX_FRAMES, MAX_SIZE
-from .sources import DataWarning
+from mfpipe import __version__
+from mfpipe import backends as registry
+from mfpipe.errors import MfpipeError
+from mfpipe.loader import load
+from mfpipe.schemas import Pipeline
+from mfpipe.schemas.pipeline import MAX_FRAMES, MAX_SIZE
+from mfpipe.sources import DataWarning
 
 
 def _size(text: str) -> tuple[int, int]:
@@ -69,7 +69,7 @@ def _frame_list(text: str) -> list[int]:
 def _pipeline(path: str | None) -> Pipeline:
     """The pipeline in path, or the built-in default pipeline when path is None."""
     if path is None:
-        from .default import default_pipeline
+        from mfpipe.default import default_pipeline
 
         return default_pipeline()
     return load(path)
@@ -79,7 +79,7 @@ def cmd_validate(args: argparse.Namespace) -> int:
     """Check each pipeline file as render would before its first frame (schema, output path,
     data files and fields; --schema-only: the schema alone); print every error as
     path.to.field: message (line, column)."""
-    from .checks import check
+    from mfpipe.checks import check
 
     failed = 0
     for path in args.pipelines:
@@ -94,7 +94,7 @@ def cmd_validate(args: argparse.Namespace) -> int:
 
 def cmd_schema(args: argparse.Namespace) -> int:
     """Print the pipeline's JSON Schema."""
-    from .schemas import json_schema_text
+    from mfpipe.schemas import json_schema_text
 
     print(json_schema_text(), end="")
     return 0
@@ -102,9 +102,9 @@ def cmd_schema(args: argparse.Namespace) -> int:
 
 def cmd_plan(args: argparse.Namespace) -> int:
     """Print the passes, their per-frame inputs and the frame count n."""
-    from .plan import make_plan
-    from .prepare import prepare_scene
-    from .scheduler import with_overrides
+    from mfpipe.plan import make_plan
+    from mfpipe.prepare import prepare_scene
+    from mfpipe.scheduler import with_overrides
 
     pipeline = with_overrides(_pipeline(args.pipeline), args.frames, args.size)
     with warnings.catch_warnings(record=True) as caught:  # the notes below say them once
@@ -143,7 +143,7 @@ def cmd_render(args: argparse.Namespace) -> int:
 
     SIGINT and SIGTERM write the frames so far and exit with 130 and 143 (render_file).
     """
-    from .render_file import render_to_file
+    from mfpipe.render_file import render_to_file
 
     return render_to_file(
         _pipeline(args.pipeline),
@@ -158,7 +158,7 @@ def cmd_render(args: argparse.Namespace) -> int:
 
 def cmd_compare(args: argparse.Namespace) -> int:
     """Render on several backends and report how closely they agree."""
-    from .compare import compare
+    from mfpipe.compare import compare
 
     pipeline = _pipeline(args.pipeline)
     names = args.backends or pipeline.backends
@@ -180,8 +180,8 @@ def cmd_compare(args: argparse.Namespace) -> int:
 
 def cmd_accuracy(args: argparse.Namespace) -> int:
     """Error against references after each frame count, and the time it took, per option."""
-    from .accuracy import SWEEPS, accuracy, write_report
-    from .scheduler import with_overrides
+    from mfpipe.accuracy import SWEEPS, accuracy, write_report
+    from mfpipe.scheduler import with_overrides
 
     pipeline = with_overrides(_pipeline(args.pipeline), None, args.size)
     sweeps = tuple(args.sweeps.split(",")) if args.sweeps else SWEEPS

@@ -17,12 +17,12 @@ from pathlib import Path
 
 import numpy as np
 
-from . import metrics
-from .imageio import atomic_path
-from .loader import load
-from .scheduler import Renderer, with_overrides
-from .schemas import Pipeline
-from .sources import colormaps
+from mfpipe import metrics
+from mfpipe.imageio import atomic_path
+from mfpipe.loader import load
+from mfpipe.scheduler import Renderer, with_overrides
+from mfpipe.schemas import Pipeline
+from mfpipe.sources import colormaps
 
 DEFAULT_CHECKPOINTS: tuple[int | None, ...] = (1, 4, 16, None)
 """IF counts compared by default; None is the multi-frame number n."""

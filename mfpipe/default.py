@@ -9,9 +9,9 @@ from typing import Any
 
 import numpy as np
 
-from .errors import SceneError
-from .parse import parse_text, validate
-from .schemas import Pipeline
+from mfpipe.errors import SceneError
+from mfpipe.parse import parse_text, validate
+from mfpipe.schemas import Pipeline
 
 DEFAULT_NAME = "default.yaml"
 Y_UP_SUFFIXES = frozenset({".glb", ".gltf", ".obj"})
@@ -33,7 +33,7 @@ def default_pipeline() -> Pipeline:
 
 def _diagonal(pipeline: Pipeline) -> float:
     """The diagonal of the first layer's bounding box, world units (0 if it cannot be built)."""
-    from .sources import build_layer
+    from mfpipe.sources import build_layer
 
     try:
         positions = build_layer(pipeline.scene.layers[0]).positions.reshape(-1, 3)

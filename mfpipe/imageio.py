@@ -20,8 +20,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import OutputError
-from .srgb import to_srgb
+from mfpipe.errors import OutputError
+from mfpipe.srgb import to_srgb
 
 FORMATS = {".png": "uint8", ".tif": "uint16", ".tiff": "uint16", ".exr": "float"}
 """Extension -> OpenImageIO pixel type."""

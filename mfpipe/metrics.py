@@ -11,7 +11,7 @@ import math
 
 import numpy as np
 
-from .srgb import linear_to_srgb
+from mfpipe.srgb import linear_to_srgb
 
 
 def _rgb(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -13,11 +13,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from . import conventions as cv
-from .camera import CameraSetup, camera_setup
-from .kernels import disc_kernel, spiral_kernel, square_kernel
-from .prepare import PreparedScene
-from .schemas import SSAO, AntiAliasing, DepthOfField, Pipeline, SoftShadows
+from mfpipe import conventions as cv
+from mfpipe.camera import CameraSetup, camera_setup
+from mfpipe.kernels import disc_kernel, spiral_kernel, square_kernel
+from mfpipe.prepare import PreparedScene
+from mfpipe.schemas import SSAO, AntiAliasing, DepthOfField, Pipeline, SoftShadows
 
 PER_FRAME_INPUTS = ("ndc_offset", "coc", "light", "ssao")
 """Names of the per-frame sample streams (see FrameSamples)."""

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from .imageio import atomic_path
+from mfpipe.imageio import atomic_path
 
 
 def plot_sweep(rows: list[dict], title: str, path: Path, target_psnr: float) -> Path:

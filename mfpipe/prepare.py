@@ -10,11 +10,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .errors import SceneError
-from .schemas import Scene
-from .sources import Triangles, build_layer
-from .sources.notes import collected
-from .srgb import srgb_to_linear
+from mfpipe.errors import SceneError
+from mfpipe.schemas import Scene
+from mfpipe.sources import Triangles, build_layer
+from mfpipe.sources.notes import collected
+from mfpipe.srgb import srgb_to_linear
 
 
 @dataclass(frozen=True)

@@ -19,10 +19,10 @@ from pathlib import Path
 
 import numpy as np
 
-from .imageio import read_image, write_image
-from .kernels import disc_kernel
-from .scheduler import Renderer
-from .schemas import DepthOfField, Pipeline
+from mfpipe.imageio import read_image, write_image
+from mfpipe.kernels import disc_kernel
+from mfpipe.scheduler import Renderer
+from mfpipe.schemas import DepthOfField, Pipeline
 
 REFERENCE_FRAMES = 1024
 SUPERSAMPLING = 8

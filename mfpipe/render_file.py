@@ -20,10 +20,10 @@ from types import FrameType, TracebackType
 
 import numpy as np
 
-from . import backends
-from .imageio import check_output, write_image
-from .scheduler import Renderer, with_overrides
-from .schemas import Pipeline
+from mfpipe import backends
+from mfpipe.imageio import check_output, write_image
+from mfpipe.scheduler import Renderer, with_overrides
+from mfpipe.schemas import Pipeline
 
 INTERRUPTED_EXIT = 128 + signal.SIGINT
 """Exit code after SIGINT (130); after SIGTERM it is 143."""

@@ -13,11 +13,11 @@ from collections.abc import Iterable
 
 import numpy as np
 
-from .backends import Backend, create
-from .loader import load, validate
-from .plan import Plan, make_plan
-from .prepare import PreparedScene, prepare_scene
-from .schemas import Pipeline
+from mfpipe.backends import Backend, create
+from mfpipe.loader import load, validate
+from mfpipe.plan import Plan, make_plan
+from mfpipe.prepare import PreparedScene, prepare_scene
+from mfpipe.schemas import Pipeline
 
 PASS_DEPENDS_ON = {
     "camera": ("geometry",),

@@ -20,8 +20,7 @@ import pytest
 import mfpipe
 from mfpipe import backends
 from mfpipe.compare import compare
-
-from .test_warp_raster import BAD_GEOMETRY, LOW, TOP, disc_fan, quad_grid, render_soup
+from tests.test_warp_raster import BAD_GEOMETRY, LOW, TOP, disc_fan, quad_grid, render_soup
 
 PAIR = ("moderngl", "warp")
 SIZE = [128, 96]

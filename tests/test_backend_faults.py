@@ -17,8 +17,7 @@ import yaml
 from mfpipe import BackendUnavailable, backends
 from mfpipe.cli import main
 from mfpipe.scheduler import Renderer
-
-from .conftest import boxes_pipeline
+from tests.conftest import boxes_pipeline
 
 ROOT = Path(__file__).parent.parent
 BOX = {"x": 0, "y": 0, "width": 1, "depth": 1, "height": 1}
@@ -187,8 +186,7 @@ def test_size_above_the_gl_limits_is_refused_before_allocating(monkeypatch) -> N
     a shadow map above it is refused the same way."""
     from mfpipe.backends.moderngl import backend as gl_backend
     from mfpipe.backends.moderngl.context import Limits
-
-    from .test_long_runs import live_gl_objects
+    from tests.test_long_runs import live_gl_objects
 
     monkeypatch.setattr(Limits, "of", classmethod(lambda cls, ctx: cls(256, (256, 256), 256)))
     assert gl_backend.Limits is Limits
@@ -207,8 +205,7 @@ def test_size_above_the_warp_limit_is_refused_before_allocating(monkeypatch) -> 
     """The warp rasterizer's own size limit (lowered to 256 to test it; the real one equals the
     schema's maximum): refused before any array is allocated, naming the limit."""
     from mfpipe.backends.warp import backend as warp_backend
-
-    from .test_long_runs import live_warp_arrays
+    from tests.test_long_runs import live_warp_arrays
 
     class Small(warp_backend.Limits):
         def __init__(self) -> None:

@@ -13,8 +13,7 @@ import mfpipe
 from mfpipe import backends
 from mfpipe import conventions as cv
 from mfpipe.srgb import srgb_to_linear
-
-from .conftest import boxes_pipeline
+from tests.conftest import boxes_pipeline
 
 GROUND = np.float32(srgb_to_linear((0.82, 0.82, 0.8)))
 """Linear albedo of the default ground plane."""

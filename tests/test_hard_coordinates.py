@@ -18,8 +18,7 @@ from mfpipe import backends
 from mfpipe.plan import make_plan
 from mfpipe.prepare import PreparedScene, prepare_scene
 from mfpipe.schemas import Pipeline
-
-from .conftest import boxes_pipeline
+from tests.conftest import boxes_pipeline
 
 BOXES = [
     {"x": 0, "y": 0, "width": 1, "depth": 1, "height": 2, "color": "#d95f02"},

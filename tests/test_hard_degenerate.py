@@ -13,9 +13,8 @@ import numpy as np
 import pytest
 
 import mfpipe
-
-from .conftest import boxes_pipeline
-from .test_effects import polygon_coverage, window_points
+from tests.conftest import boxes_pipeline
+from tests.test_effects import polygon_coverage, window_points
 
 ALL_EFFECTS = [
     {"type": "antialiasing"},

@@ -16,8 +16,7 @@ import pytest
 
 import mfpipe
 from mfpipe.srgb import srgb_to_linear
-
-from .conftest import boxes_pipeline
+from tests.conftest import boxes_pipeline
 
 SIZE = (64, 48)
 FRAMES = 16

@@ -19,8 +19,7 @@ import pytest
 import mfpipe
 from mfpipe import plan as planner
 from mfpipe.srgb import srgb_to_linear
-
-from .conftest import boxes_pipeline, ground_hits
+from tests.conftest import boxes_pipeline, ground_hits
 
 SIZE = (96, 72)
 GROUND = "#d0d0d0"

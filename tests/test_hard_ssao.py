@@ -12,8 +12,7 @@ import numpy as np
 import pytest
 
 import mfpipe
-
-from .conftest import boxes_pipeline, ground_hits
+from tests.conftest import boxes_pipeline, ground_hits
 
 SIZE = (64, 48)
 FRAMES = 4

@@ -13,8 +13,7 @@ import pytest
 
 from mfpipe import backends, render
 from mfpipe.scheduler import Renderer
-
-from .conftest import boxes_pipeline
+from tests.conftest import boxes_pipeline
 
 BOX = {"x": 0, "y": 0, "width": 1, "depth": 1, "height": 1}
 PIPELINES = [

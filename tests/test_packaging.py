@@ -1,4 +1,5 @@
-"""The wheel holds every package and data file on disk (pyproject maps folders by hand)."""
+"""The wheel holds every module and data file on disk: packages are found, not listed by hand
+(a hand-kept list once left out mfpipe.sources, so the wheel could not import)."""
 
 from __future__ import annotations
 
@@ -6,27 +7,26 @@ import fnmatch
 import tomllib
 from pathlib import Path
 
+from setuptools import find_packages
+
 ROOT = Path(__file__).parent.parent
 SETUPTOOLS = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]
 SKIPPED = {"__pycache__"}
 
 
-def on_disk() -> dict[str, Path]:
-    """Every package the mapped folders hold, by dotted name: a folder with an __init__.py."""
-    found: dict[str, Path] = {}
-    for name, folder in SETUPTOOLS["package-dir"].items():
-        base = ROOT / folder
-        for init in base.rglob("__init__.py"):
-            parts = init.parent.relative_to(base).parts
-            if SKIPPED.isdisjoint(parts):
-                found[".".join((name, *parts))] = init.parent
-    return found
+def folders_with_code() -> list[Path]:
+    """Every folder under mfpipe/ that holds Python modules."""
+    return sorted(
+        {p.parent for p in (ROOT / "mfpipe").rglob("*.py") if SKIPPED.isdisjoint(p.parts)}
+    )
 
 
-def test_every_package_on_disk_is_packaged() -> None:
-    """pyproject's packages list is exactly the packages in the mapped folders (it once left
-    out mfpipe.sources, so the wheel could not import)."""
-    assert sorted(SETUPTOOLS["packages"]) == sorted(on_disk())
+def test_every_folder_of_modules_is_a_found_package() -> None:
+    """Each folder of modules has an __init__.py, so the package finder the wheel is built
+    with (pyproject's packages.find) includes it."""
+    found = find_packages(str(ROOT), include=SETUPTOOLS["packages"]["find"]["include"])
+    dotted = [".".join(f.relative_to(ROOT).parts) for f in folders_with_code()]
+    assert sorted(found) == sorted(dotted)
 
 
 def test_every_data_file_is_packaged() -> None:
@@ -34,7 +34,8 @@ def test_every_data_file_is_packaged() -> None:
     package-data pattern of its package, so the wheel carries it."""
     data = SETUPTOOLS["package-data"]
     missing = []
-    for name, folder in on_disk().items():
+    for folder in folders_with_code():
+        name = ".".join(folder.relative_to(ROOT).parts)
         for path in folder.rglob("*"):
             inner = path.relative_to(folder)
             if (

@@ -8,11 +8,10 @@ import pytest
 
 from mfpipe import PipelineError, load
 from mfpipe.schemas import Pipeline, json_schema_text
-
-from .conftest import boxes_pipeline
+from tests.conftest import boxes_pipeline
 
 BOX = {"x": 0, "y": 0, "width": 1, "depth": 1, "height": 1}
-SCHEMA_FILE = Path(__file__).parent.parent / "schemas" / "pipeline.schema.json"
+SCHEMA_FILE = Path(__file__).parent.parent / "mfpipe" / "schemas" / "pipeline.schema.json"
 
 
 def errors_of(data: dict) -> list[str]:
@@ -23,9 +22,9 @@ def errors_of(data: dict) -> list[str]:
 
 
 def test_committed_json_schema_is_current() -> None:
-    """schemas/pipeline.schema.json is what `mfpipe schema` prints (regenerate it if not)."""
+    """mfpipe/schemas/pipeline.schema.json is what `mfpipe schema` prints (regenerate it if not)."""
     assert SCHEMA_FILE.read_text() == json_schema_text(), (
-        "stale schema: run `mfpipe schema > schemas/pipeline.schema.json`"
+        "stale schema: run `mfpipe schema > mfpipe/schemas/pipeline.schema.json`"
     )
 
 

@@ -4,16 +4,16 @@ from __future__ import annotations
 
 from collections.abc import Callable
 
-from ..schemas import BoxesLayer, MeshLayer
-from ..schemas.layers import ExtrudeLayer, GeneratedLayer, TreemapLayer, VoronoiLayer
-from .boxes import boxes_layer
-from .extrude import extrude_layer
-from .generated import generated_layer
-from .mesh import mesh_layer
-from .notes import DataWarning
-from .treemap import treemap_layer
-from .triangles import Triangles
-from .voronoi import voronoi_layer
+from mfpipe.schemas import BoxesLayer, MeshLayer
+from mfpipe.schemas.layers import ExtrudeLayer, GeneratedLayer, TreemapLayer, VoronoiLayer
+from mfpipe.sources.boxes import boxes_layer
+from mfpipe.sources.extrude import extrude_layer
+from mfpipe.sources.generated import generated_layer
+from mfpipe.sources.mesh import mesh_layer
+from mfpipe.sources.notes import DataWarning
+from mfpipe.sources.treemap import treemap_layer
+from mfpipe.sources.triangles import Triangles
+from mfpipe.sources.voronoi import voronoi_layer
 
 BUILDERS: dict[type, Callable[..., Triangles]] = {
     BoxesLayer: boxes_layer,

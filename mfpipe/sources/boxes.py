@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..schemas import BoxesLayer
-from ..srgb import srgb_to_linear
-from .triangles import Triangles
+from mfpipe.schemas import BoxesLayer
+from mfpipe.sources.triangles import Triangles
+from mfpipe.srgb import srgb_to_linear
 
 # Corner k of the unit box has offsets (k & 1, (k >> 1) & 1, (k >> 2) & 1) along (x, y, z).
 _CORNERS = np.array([[(k & 1), (k >> 1) & 1, (k >> 2) & 1] for k in range(8)], dtype=np.float64)

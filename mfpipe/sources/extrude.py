@@ -10,14 +10,14 @@ import shapely
 from shapely.errors import GEOSException
 from shapely.geometry import shape
 
-from ..errors import SceneError, about_field
-from ..schemas.layers import CsvJoin, ExtrudeLayer
-from .geo import transverse_mercator
-from .mapping import colors, heights
-from .notes import note
-from .prisms import prism_triangles
-from .tabular import from_records, read_csv
-from .triangles import Triangles
+from mfpipe.errors import SceneError, about_field
+from mfpipe.schemas.layers import CsvJoin, ExtrudeLayer
+from mfpipe.sources.geo import transverse_mercator
+from mfpipe.sources.mapping import colors, heights
+from mfpipe.sources.notes import note
+from mfpipe.sources.prisms import prism_triangles
+from mfpipe.sources.tabular import from_records, read_csv
+from mfpipe.sources.triangles import Triangles
 
 POLYGONAL = ("Polygon", "MultiPolygon")
 

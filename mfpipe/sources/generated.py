@@ -9,11 +9,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..schemas.layers import GeneratedLayer
-from ..srgb import srgb_to_linear
-from .boxes import box_triangles
-from .colormaps import sample
-from .triangles import Triangles
+from mfpipe.schemas.layers import GeneratedLayer
+from mfpipe.sources.boxes import box_triangles
+from mfpipe.sources.colormaps import sample
+from mfpipe.sources.triangles import Triangles
+from mfpipe.srgb import srgb_to_linear
 
 LOTS_PER_BLOCK = 8
 """Mean number of buildings in one block."""

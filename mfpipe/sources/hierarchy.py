@@ -12,10 +12,10 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import SceneError, about_field
-from ..schemas.layers import CsvTree, DirectoryTree, JsonTree, TreeSource
-from .notes import note
-from .tabular import Table, from_records, read_csv
+from mfpipe.errors import SceneError, about_field
+from mfpipe.schemas.layers import CsvTree, DirectoryTree, JsonTree, TreeSource
+from mfpipe.sources.notes import note
+from mfpipe.sources.tabular import Table, from_records, read_csv
 
 DIRECTORY_FIELDS = ("path", "name", "extension", "size", "lines", "depth")
 """The fields of a directory tree's leaves (files)."""

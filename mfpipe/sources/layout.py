@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .hierarchy import Tree
+from mfpipe.sources.hierarchy import Tree
 
 
 def _worst(largest: float, smallest: float, total: float, side: float) -> float:

@@ -11,11 +11,11 @@ from collections import Counter
 
 import numpy as np
 
-from ..schemas.layers import ColorMapping, ColorSpec, HeightMapping, HeightSpec
-from ..srgb import srgb_to_linear
-from .colormaps import CATEGORICAL, sample
-from .notes import note
-from .tabular import Table
+from mfpipe.schemas.layers import ColorMapping, ColorSpec, HeightMapping, HeightSpec
+from mfpipe.sources.colormaps import CATEGORICAL, sample
+from mfpipe.sources.notes import note
+from mfpipe.sources.tabular import Table
+from mfpipe.srgb import srgb_to_linear
 
 
 def _transform(values: np.ndarray, scale: str) -> np.ndarray:

@@ -13,10 +13,10 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import SceneError, about_field
-from ..schemas import MeshLayer
-from ..srgb import srgb_to_linear
-from .triangles import Triangles
+from mfpipe.errors import SceneError, about_field
+from mfpipe.schemas import MeshLayer
+from mfpipe.sources.triangles import Triangles
+from mfpipe.srgb import srgb_to_linear
 
 
 def _check_off(path: Path) -> None:

@@ -6,7 +6,7 @@ import mapbox_earcut
 import numpy as np
 import shapely
 
-from .triangles import Triangles
+from mfpipe.sources.triangles import Triangles
 
 
 def _caps(parts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

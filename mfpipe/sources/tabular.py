@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import SceneError
+from mfpipe.errors import SceneError
 
 MISSING_TOKENS = frozenset({"", "na", "n/a", "nan", "null", "none", "-"})
 """Cell texts read as a missing value (compared lower-case, stripped)."""

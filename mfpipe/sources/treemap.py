@@ -4,16 +4,16 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..errors import SceneError, about_field
-from ..schemas.layers import TreemapLayer
-from ..srgb import srgb_to_linear
-from .boxes import box_triangles
-from .hierarchy import read_tree
-from .layout import layout_tree, summed
-from .mapping import colors, heights
-from .notes import note
-from .tabular import Table
-from .triangles import Triangles
+from mfpipe.errors import SceneError, about_field
+from mfpipe.schemas.layers import TreemapLayer
+from mfpipe.sources.boxes import box_triangles
+from mfpipe.sources.hierarchy import read_tree
+from mfpipe.sources.layout import layout_tree, summed
+from mfpipe.sources.mapping import colors, heights
+from mfpipe.sources.notes import note
+from mfpipe.sources.tabular import Table
+from mfpipe.sources.triangles import Triangles
+from mfpipe.srgb import srgb_to_linear
 
 
 def _leaf_areas(layer: TreemapLayer, table: Table) -> np.ndarray:

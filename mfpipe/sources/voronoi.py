@@ -6,13 +6,13 @@ import numpy as np
 import shapely
 from scipy.spatial import QhullError, Voronoi
 
-from ..errors import SceneError, about_field
-from ..schemas.layers import CsvPoints, PointSource, VoronoiLayer
-from .mapping import colors, heights
-from .notes import note
-from .prisms import prism_triangles
-from .tabular import Table, read_csv
-from .triangles import Triangles
+from mfpipe.errors import SceneError, about_field
+from mfpipe.schemas.layers import CsvPoints, PointSource, VoronoiLayer
+from mfpipe.sources.mapping import colors, heights
+from mfpipe.sources.notes import note
+from mfpipe.sources.prisms import prism_triangles
+from mfpipe.sources.tabular import Table, read_csv
+from mfpipe.sources.triangles import Triangles
 
 MAX_COORDINATE = 1e80
 """Largest |x| or |y| of a point. Qhull runs scaled, but the clipping (GEOS) squares

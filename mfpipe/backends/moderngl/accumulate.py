@@ -1,0 +1,61 @@
+"""The accumulate pass: acc += (IF - acc) * weight into ping-pong targets of the plan's format.
+
+rgba32f targets have a second rgba32f attachment, the compensated sum's rounding residual."""
+
+from __future__ import annotations
+
+import moderngl
+
+from mfpipe.backends.moderngl.context import Resources
+from mfpipe.backends.moderngl.shade import ShadePass
+
+FORMATS = {"rgba8": ("f1", 8), "rgba16f": ("f2", 16), "rgba32f": ("f4", 32)}
+"""Accumulation format -> (moderngl dtype, the shader's FORMAT)."""
+
+
+class AccumulatePass:
+    """Reads the previous target and the IF, writes the other target, then swaps (no blending)."""
+
+    def __init__(
+        self, res: Resources, shade: ShadePass, size: tuple[int, int], fmt: str, rounding: str
+    ) -> None:
+        self.ctx = res.ctx
+        self.shade = shade
+        dtype, bits = FORMATS[fmt]
+        self.stochastic = rounding == "stochastic"
+        defines = {"FORMAT": bits, "STOCHASTIC": int(self.stochastic)}
+        self.program = res.program("fullscreen.vert.glsl", "accumulate.frag.glsl", defines)
+        self.program["frame_map"] = 0
+        self.program["acc_map"] = 1
+        self.compensated = fmt == "rgba32f"
+        if self.compensated:
+            self.program["residual_map"] = 2
+        self.vao = res.vertex_array(self.program, [])
+        self.targets = [res.texture(size, 4, dtype) for _ in range(2)]
+        self.residuals = [res.texture(size, 4, "f4") for _ in range(2)] if self.compensated else []
+        self.framebuffers = [
+            res.framebuffer([t, *self.residuals[k : k + 1]]) for k, t in enumerate(self.targets)
+        ]
+        for framebuffer in self.framebuffers:
+            framebuffer.clear(0.0, 0.0, 0.0, 0.0)
+        self.current = 0
+
+    @property
+    def result(self) -> moderngl.Texture:
+        """The target holding the multi-frame so far."""
+        return self.targets[self.current]
+
+    def run(self, weight: float, frame: int, seed: int) -> None:
+        """Blend the IF of frame index `frame` into the multi-frame with the given weight."""
+        program = self.program
+        program["weight"].value = weight
+        if self.stochastic:
+            program["noise_base"].value = (frame * 26699 + seed * 104729) % (1 << 32)
+        self.shade.frame.use(0)
+        self.result.use(1)
+        if self.compensated:
+            self.residuals[self.current].use(2)
+        self.current = 1 - self.current
+        self.framebuffers[self.current].use()
+        self.ctx.enable_only(moderngl.NOTHING)
+        self.vao.render(moderngl.TRIANGLES, vertices=3)

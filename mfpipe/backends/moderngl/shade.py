@@ -1,0 +1,61 @@
+"""The shade pass: the intermediate frame (rgba32f) from the G-buffer, AO and shadow map."""
+
+from __future__ import annotations
+
+import moderngl
+import numpy as np
+
+from mfpipe.backends.moderngl.context import Resources, mat4
+from mfpipe.backends.moderngl.raster import FACE_ROW_BITS, GeometryPass
+from mfpipe.backends.moderngl.shadow import ShadowPass
+from mfpipe.backends.moderngl.ssao import SSAOPass
+from mfpipe.plan import Frame, Plan
+
+
+class ShadePass:
+    """IF = albedo * (ambient * ao + intensity * max(n.l, 0) * s), background where uncovered."""
+
+    def __init__(
+        self,
+        res: Resources,
+        geometry: GeometryPass,
+        ssao: SSAOPass | None,
+        shadow: ShadowPass | None,
+        size: tuple[int, int],
+    ) -> None:
+        self.ctx = res.ctx
+        self.geometry, self.ssao, self.shadow = geometry, ssao, shadow
+        defines = {
+            "HAS_SSAO": int(ssao is not None),
+            "HAS_SHADOW": int(shadow is not None),
+            "FACE_ROW_BITS": FACE_ROW_BITS,
+        }
+        self.program = res.program("fullscreen.vert.glsl", "shade.frag.glsl", defines)
+        self.program["position_map"] = 0
+        self.program["faces"] = 1
+        if ssao is not None:
+            self.program["ao_map"] = 3
+        if shadow is not None:
+            self.program["shadow_map"] = 4
+        self.vao = res.vertex_array(self.program, [])
+        self.frame = res.texture(size, 4, "f4")
+        self.framebuffer = res.framebuffer([self.frame])
+
+    def run(self, plan: Plan, frame: Frame) -> None:
+        """Shade every pixel with the frame's light direction."""
+        program = self.program
+        program["light_dir"].value = tuple(frame.light_dir.tolist())
+        program["light_intensity"].value = plan.light_intensity
+        program["ambient"].value = plan.light_ambient
+        program["background"].value = tuple(np.float32(plan.background).tolist())
+        self.geometry.position.use(0)
+        self.geometry.faces.use(1)
+        if self.ssao is not None:
+            self.ssao.ao.use(3)
+        if self.shadow is not None:
+            program["light_view_proj"].write(mat4(frame.light_view_proj))
+            program["shadow_bias"].value = plan.shadow_bias
+            self.shadow.map.use(4)
+        self.framebuffer.use()
+        self.ctx.enable_only(moderngl.NOTHING)
+        self.vao.render(moderngl.TRIANGLES, vertices=3)

@@ -1,0 +1,73 @@
+"""Front door: square_kernel / disc_kernel pick a generator by kind, then order the set."""
+
+from collections.abc import Callable
+from functools import lru_cache
+from typing import Literal, get_args
+
+import numpy as np
+
+from mfpipe.kernels.concentric import concentric_disc
+from mfpipe.kernels.golden import r2_square, vogel_disc
+from mfpipe.kernels.grid import regular_grid
+from mfpipe.kernels.halton import halton
+from mfpipe.kernels.ordering import KernelOrder, order_points
+from mfpipe.kernels.poisson import poisson_disc, poisson_square
+from mfpipe.kernels.uniform import uniform_disc, uniform_square
+from mfpipe.kernels.validation import check_count, check_seed
+
+KernelType = Literal["poisson", "halton", "golden_angle", "grid", "uniform"]
+KINDS: tuple[str, ...] = get_args(KernelType)
+
+Generator = Callable[[int, int], np.ndarray]
+
+_SQUARE: dict[str, Generator] = {
+    "poisson": lambda n, seed: poisson_square(n, seed)[0],
+    "halton": halton,
+    "golden_angle": r2_square,
+    "grid": lambda n, seed: regular_grid(n),
+    "uniform": uniform_square,
+}
+
+_DISC: dict[str, Generator] = {
+    "poisson": lambda n, seed: poisson_disc(n, seed)[0],
+    "halton": lambda n, seed: concentric_disc(halton(n, seed)),
+    "golden_angle": vogel_disc,
+    "grid": lambda n, seed: concentric_disc(regular_grid(n)),
+    "uniform": uniform_disc,
+}
+
+
+def square_kernel(
+    kind: KernelType, n: int, seed: int = 0, order: KernelOrder = "shuffled", stream: int = 0
+) -> np.ndarray:
+    """(n, 2) points in [-0.5, 0.5]^2 (sub-pixel offsets for anti-aliasing)."""
+    return _build(_SQUARE, kind, n, seed, order, stream)
+
+
+def disc_kernel(
+    kind: KernelType, n: int, seed: int = 0, order: KernelOrder = "shuffled", stream: int = 0
+) -> np.ndarray:
+    """(n, 2) points in the closed unit disc (lens / light-cone offsets)."""
+    return _build(_DISC, kind, n, seed, order, stream)
+
+
+def _build(
+    table: dict[str, Generator], kind: str, n: int, seed: int, order: str, stream: int
+) -> np.ndarray:
+    """Validate, generate (n=1 is the unjittered origin) and order one kernel."""
+    n = check_count(n)
+    seed = check_seed(seed)
+    if kind not in table:
+        raise ValueError(f"kind must be one of {KINDS}, got {kind!r}")
+    points = np.zeros((1, 2)) if n == 1 else _generated(table is _DISC, kind, n, seed)
+    return order_points(points, order, seed, stream)
+
+
+@lru_cache(maxsize=2)
+def _generated(disc: bool, kind: str, n: int, seed: int) -> np.ndarray:
+    """The generated set, read-only (order_points copies it): a plan asks for the same disc
+    twice when depth of field and soft shadows share a kind and seed (only the order differs),
+    and a Poisson set of 2^20 points takes a second to throw."""
+    points = (_DISC if disc else _SQUARE)[kind](n, seed)
+    points.setflags(write=False)
+    return points

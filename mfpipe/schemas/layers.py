@@ -1,0 +1,372 @@
+"""Geometry sources of a scene, one model per `type`; each becomes triangles with colours."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated, Literal
+
+from pydantic import AfterValidator, Discriminator, Field, Tag, model_validator
+
+from mfpipe.schemas.common import Colour, InputFile, OutputPath, Strict, Vec3
+
+PositiveSize = Annotated[float, Field(ge=0.0)]
+Interval = tuple[float, float]
+Point2 = tuple[float, float]
+Scale = Literal["linear", "sqrt", "log"]
+ContinuousColormap = Literal["viridis", "magma", "rdbu"]
+MISSING_GREY = (0.62, 0.62, 0.62)
+
+
+def _existing_folder(path: Path) -> Path:
+    """Require a folder (the path is already resolved against the pipeline file's folder)."""
+    if not path.is_dir():
+        raise ValueError(f"folder not found: {path}")
+    return path.resolve()
+
+
+InputFolder = Annotated[OutputPath, AfterValidator(_existing_folder)]
+"""A folder the pipeline reads; relative to the pipeline file's folder; must exist."""
+
+
+def _ordered(interval: Interval | None, what: str) -> None:
+    """Reject an interval whose ends are not increasing."""
+    if interval is not None and not interval[0] < interval[1]:
+        raise ValueError(f"{what} must be increasing, got {list(interval)}")
+
+
+def _fits_scale(interval: Interval | None, scale: str) -> None:
+    """Reject a data interval outside the scale's domain (log: > 0, sqrt: >= 0)."""
+    if interval is not None and (
+        (scale == "log" and interval[0] <= 0.0) or (scale == "sqrt" and interval[0] < 0.0)
+    ):
+        raise ValueError(f"a {scale} scale needs positive data bounds, got {list(interval)}")
+
+
+class Box(Strict):
+    """One axis-aligned box standing on its footprint, z up."""
+
+    x: float = Field(description="Minimum x of the footprint, world units.")
+    y: float = Field(description="Minimum y of the footprint, world units.")
+    width: PositiveSize = Field(description="Extent along x, world units.")
+    depth: PositiveSize = Field(description="Extent along y, world units.")
+    height: PositiveSize = Field(description="Extent along z, world units.")
+    z: float = Field(0.0, description="Base elevation, world units.")
+    color: Colour = Field((0.7, 0.7, 0.7), description="sRGB colour.")
+
+
+class BoxColumns(Strict):
+    """The same boxes as columns of equal length (compact for many boxes)."""
+
+    x: list[float] = Field(description="Minimum x of each footprint, world units.")
+    y: list[float] = Field(description="Minimum y of each footprint, world units.")
+    width: list[PositiveSize] = Field(description="Extents along x, world units.")
+    depth: list[PositiveSize] = Field(description="Extents along y, world units.")
+    height: list[PositiveSize] = Field(description="Extents along z, world units.")
+    z: list[float] | None = Field(None, description="Base elevations, world units (default 0).")
+    color: list[Colour] | Colour = Field(
+        (0.7, 0.7, 0.7), description="One sRGB colour per box, or one for all."
+    )
+
+    @model_validator(mode="after")
+    def _equal_lengths(self) -> BoxColumns:
+        lengths = {
+            name: len(getattr(self, name))
+            for name in ("x", "y", "width", "depth", "height", "z")
+            if getattr(self, name) is not None
+        }
+        if isinstance(self.color, list):
+            lengths["color"] = len(self.color)
+        if len(set(lengths.values())) > 1:
+            raise ValueError(f"columns differ in length: {lengths}")
+        return self
+
+
+class BoxesLayer(Strict):
+    """Boxes given inline, as a list of records or as columns."""
+
+    type: Literal["boxes"] = "boxes"
+    boxes: Annotated[
+        Annotated[list[Box], Tag("list[Box]")] | Annotated[BoxColumns, Tag("BoxColumns")],
+        Discriminator(lambda v: "list[Box]" if isinstance(v, list) else "BoxColumns"),
+    ] = Field(description="The boxes: a list of records, or columns of equal length.")
+
+    @model_validator(mode="after")
+    def _not_empty(self) -> BoxesLayer:
+        count = len(self.boxes) if isinstance(self.boxes, list) else len(self.boxes.x)
+        if count == 0:
+            raise ValueError("a boxes layer needs at least one box")
+        return self
+
+
+class MeshLayer(Strict):
+    """A triangle mesh from any file trimesh reads (OBJ, PLY, STL, GLB, OFF)."""
+
+    type: Literal["mesh"] = "mesh"
+    path: InputFile = Field(description="Mesh file, relative to the pipeline file's folder.")
+    color: Colour = Field((0.7, 0.7, 0.7), description="sRGB colour of the whole mesh.")
+    translate: Vec3 = Field((0.0, 0.0, 0.0), description="Offset after scaling, world units.")
+    scale: float | Vec3 = Field(1.0, description="Scale factor(s) applied first (dimensionless).")
+    up_axis: Literal["z", "y"] = Field("z", description="Which file axis is up (y for many OBJ).")
+
+
+class HeightMapping(Strict):
+    """Height from a numeric field: the data domain maps linearly (after `scale`) onto range.
+
+    Missing values (empty, NA, NaN) and values outside the scale (<= 0 for log, < 0 for sqrt)
+    stand at range[0] and are counted in a data note; values outside domain are clamped. Other
+    text, or infinity, in the field is an error that names the field and the first bad row.
+    """
+
+    field: str = Field(description="Name of the numeric data field.")
+    range: tuple[PositiveSize, PositiveSize] = Field(
+        (0.0, 1.0), description="Heights at the domain's low and high ends, world units."
+    )
+    scale: Scale = Field(
+        "linear", description="Transform before the linear map: linear, sqrt or log (base 10)."
+    )
+    domain: Interval | None = Field(
+        None, description="Data values mapped to range's ends (field units); default: min..max."
+    )
+
+    @model_validator(mode="after")
+    def _valid(self) -> HeightMapping:
+        _ordered(self.domain, "domain")
+        _fits_scale(self.domain, self.scale)
+        return self
+
+
+class ColorMapping(Strict):
+    """Colour from a data field: a continuous colormap for numbers, or one colour per category.
+
+    `categorical` colours the most frequent category first; categories beyond its 9 colours,
+    missing values and values outside the scale get missing_color, each counted in a data note.
+    """
+
+    field: str = Field(description="Name of the data field (numeric, or any for categorical).")
+    colormap: Literal["viridis", "magma", "rdbu", "categorical"] = Field(
+        "viridis",
+        description="viridis, magma (sequential), rdbu (diverging: red, white, blue) or "
+        "categorical (Tableau 10 without grey).",
+    )
+    range: Interval | None = Field(
+        None,
+        description="Data values at the colormap's two ends (field units); default: the field's "
+        "min..max; values outside are clamped. Not used by categorical.",
+    )
+    scale: Scale = Field(
+        "linear", description="Transform before the colormap: linear, sqrt or log (base 10)."
+    )
+    reverse: bool = Field(False, description="Run the colormap from its high end to its low end.")
+    missing_color: Colour = Field(
+        MISSING_GREY, description="sRGB colour of missing values (a neutral grey)."
+    )
+
+    @model_validator(mode="after")
+    def _valid(self) -> ColorMapping:
+        _ordered(self.range, "range")
+        _fits_scale(self.range, self.scale)
+        return self
+
+
+def _constant_or_mapping(value: object) -> str:
+    """Which member a height or colour spec is: a dict (or model) is a mapping, else a constant."""
+    return "Mapping" if isinstance(value, dict | HeightMapping | ColorMapping) else "Constant"
+
+
+HeightSpec = Annotated[
+    Annotated[PositiveSize, Tag("Constant")] | Annotated[HeightMapping, Tag("Mapping")],
+    Discriminator(_constant_or_mapping),
+]
+"""A constant height (world units) or a mapping from a field."""
+ColorSpec = Annotated[
+    Annotated[Colour, Tag("Constant")] | Annotated[ColorMapping, Tag("Mapping")],
+    Discriminator(_constant_or_mapping),
+]
+"""A constant sRGB colour or a mapping from a field."""
+
+
+class DirectoryTree(Strict):
+    """A folder on disk; each file is a leaf with fields path, name, extension, size, lines, depth.
+
+    size is in bytes, lines counts newline bytes (read only when a mapping uses it), extension is
+    lower-case without the dot ('(none)' for none). Unreadable entries and (when following links)
+    symbolic-link loops are skipped and counted in a data note.
+    """
+
+    type: Literal["directory"] = "directory"
+    path: InputFolder = Field(description="The folder, relative to the pipeline file's folder.")
+    exclude: list[str] = Field(
+        [".*", "__pycache__", "*.pyc", "*.egg-info", "node_modules"],
+        description="Glob patterns of file and folder names to leave out (fnmatch).",
+    )
+    follow_symlinks: bool = Field(
+        False, description="Follow symbolic links (loops are detected); false: links are skipped."
+    )
+    max_files: int = Field(
+        200_000, ge=1, description="Stop with an error beyond this many files (count)."
+    )
+
+
+class CsvTree(Strict):
+    """A CSV file with one leaf per row; a path column gives each leaf's place in the hierarchy."""
+
+    type: Literal["csv"] = "csv"
+    path: InputFile = Field(description="CSV file (UTF-8, header row), relative to the pipeline.")
+    path_column: str = Field("path", description="Column holding paths such as 'a/b/leaf'.")
+    separator: str = Field("/", min_length=1, description="Separator of the path's parts.")
+
+
+class JsonTree(Strict):
+    """A nested JSON object: nodes with children are groups, the others leaves with fields."""
+
+    type: Literal["json"] = "json"
+    path: InputFile = Field(description="JSON file, relative to the pipeline file's folder.")
+    name_key: str = Field("name", description="Key of a node's name.")
+    children_key: str = Field("children", description="Key of a node's list of children.")
+
+
+TreeSource = Annotated[DirectoryTree | CsvTree | JsonTree, Field(discriminator="type")]
+"""Where a treemap's hierarchy comes from."""
+
+
+class TreemapLayer(Strict):
+    """A hierarchy as nested rectangles: leaves are boxes, groups thin plinths under them."""
+
+    type: Literal["treemap"] = "treemap"
+    source: TreeSource = Field(description="The hierarchy and its leaves' fields.")
+    layout: Literal["squarified", "slice_and_dice"] = Field(
+        "squarified",
+        description="squarified (Bruls et al. 2000: near-square cells) or slice_and_dice "
+        "(alternating x and y splits per level, keeps the order).",
+    )
+    area: str | None = Field(
+        "size", description="Numeric field proportional to a leaf's footprint; null: equal areas."
+    )
+    height: HeightSpec = Field(1.0, description="Leaf height: world units, or a mapping.")
+    color: ColorSpec = Field((0.25, 0.5, 0.75), description="Leaf colour: sRGB, or a mapping.")
+    size: tuple[Annotated[float, Field(gt=0.0)], Annotated[float, Field(gt=0.0)]] = Field(
+        (100.0, 100.0), description="[width, depth] of the whole map, world units."
+    )
+    origin: Point2 = Field((0.0, 0.0), description="Minimum x, y corner of the map, world units.")
+    padding: PositiveSize = Field(
+        0.5, description="Gap between siblings and inside each group's border, world units."
+    )
+    level_height: PositiveSize = Field(
+        0.3, description="Height of each group's plinth, world units (0: no plinths)."
+    )
+    plinth_color: Colour = Field((0.78, 0.78, 0.76), description="sRGB colour of the plinths.")
+
+
+class CsvPoints(Strict):
+    """Points and their fields from a CSV file, one point per row."""
+
+    type: Literal["csv"] = "csv"
+    path: InputFile = Field(description="CSV file (UTF-8, header row), relative to the pipeline.")
+    x: str = Field("x", description="Column of the x coordinates, world units.")
+    y: str = Field("y", description="Column of the y coordinates, world units.")
+
+
+class InlinePoints(Strict):
+    """Points and their fields given in the pipeline as columns of equal length."""
+
+    type: Literal["inline"] = "inline"
+    x: list[float] = Field(min_length=1, description="x coordinates, world units.")
+    y: list[float] = Field(min_length=1, description="y coordinates, world units.")
+    fields: dict[str, list[float | str | None]] = Field(
+        default_factory=dict, description="Data fields by name, one value per point (null: none)."
+    )
+
+    @model_validator(mode="after")
+    def _equal_lengths(self) -> InlinePoints:
+        lengths = {"x": len(self.x), "y": len(self.y)} | {k: len(v) for k, v in self.fields.items()}
+        if len(set(lengths.values())) > 1:
+            raise ValueError(f"columns differ in length: {lengths}")
+        return self
+
+
+PointSource = Annotated[CsvPoints | InlinePoints, Field(discriminator="type")]
+"""Where a Voronoi map's points come from."""
+
+
+class VoronoiLayer(Strict):
+    """Voronoi cells of points, clipped to a boundary, each cell a prism."""
+
+    type: Literal["voronoi"] = "voronoi"
+    points: PointSource = Field(description="The points (world units) and their fields.")
+    boundary: list[Point2] | None = Field(
+        None,
+        min_length=3,
+        description="Clip polygon [[x, y], ...], world units; default: the points' bounding box "
+        "grown by margin. Repaired with shapely's make_valid if it is invalid.",
+    )
+    margin: PositiveSize = Field(
+        0.05,
+        description="Growth of the default bounding box on each side, share of its larger side "
+        "(of 1 world unit for a single point).",
+    )
+    gap: PositiveSize = Field(0.0, description="Street between neighbouring cells, world units.")
+    base: float = Field(0.0, description="Elevation of the cells' bottoms, world units.")
+    height: HeightSpec = Field(1.0, description="Cell height: world units, or a mapping.")
+    color: ColorSpec = Field((0.25, 0.5, 0.75), description="Cell colour: sRGB, or a mapping.")
+
+
+class CsvJoin(Strict):
+    """Fields joined to GeoJSON features from a CSV file on a key."""
+
+    path: InputFile = Field(description="CSV file (UTF-8, header row), relative to the pipeline.")
+    column: str = Field(description="Key column of the CSV.")
+    property: str | None = Field(
+        None, description="Feature property matched against the key; default: same as column."
+    )
+
+
+class ExtrudeLayer(Strict):
+    """GeoJSON polygons and multipolygons (holes kept) extruded to prisms.
+
+    Longitude/latitude are projected with a spherical transverse Mercator centred on the data's
+    bounding box (R = 6 371 008.8 m; scale exact on the central meridian), giving metres.
+    Invalid polygons (self-intersections, bad rings) are repaired with shapely's make_valid
+    and counted in a data note; features without a polygon are skipped and counted.
+    """
+
+    type: Literal["extrude"] = "extrude"
+    path: InputFile = Field(description="GeoJSON file, relative to the pipeline file's folder.")
+    projection: Literal["transverse_mercator", "none"] = Field(
+        "transverse_mercator",
+        description="transverse_mercator: lon/lat degrees -> metres around the data's centre; "
+        "none: coordinates are already world units (e.g. UTM metres).",
+    )
+    join: CsvJoin | None = Field(None, description="More fields from a CSV, joined on a key.")
+    base: float = Field(0.0, description="Elevation of the prisms' bottoms, world units.")
+    height: HeightSpec = Field(1.0, description="Prism height: world units, or a mapping.")
+    color: ColorSpec = Field((0.25, 0.5, 0.75), description="Prism colour: sRGB, or a mapping.")
+
+
+class GeneratedLayer(Strict):
+    """A procedural, treemap-like city of boxes: blocks split into lots, deterministic per seed.
+
+    The paper's benchmark sizes are 96 (small), 6 693 (medium) and 22 840 (large) objects.
+    """
+
+    type: Literal["generated"] = "generated"
+    count: int = Field(96, ge=1, le=2_000_000, description="Number of boxes (count).")
+    seed: int = Field(0, ge=0, description="Seed of the random layout and heights.")
+    lot_size: float = Field(
+        10.0, gt=0.0, description="Mean edge of one building's lot, world units."
+    )
+    height_range: tuple[PositiveSize, PositiveSize] = Field(
+        (2.0, 60.0), description="Lowest and highest building, world units."
+    )
+    colormap: ContinuousColormap = Field("viridis", description="Colours by building height.")
+
+    @model_validator(mode="after")
+    def _valid(self) -> GeneratedLayer:
+        _ordered(self.height_range, "height_range")
+        return self
+
+
+Layer = Annotated[
+    BoxesLayer | MeshLayer | TreemapLayer | VoronoiLayer | ExtrudeLayer | GeneratedLayer,
+    Field(discriminator="type"),
+]
+"""One geometry source, chosen by `type`."""

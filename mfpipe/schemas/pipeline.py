@@ -1,0 +1,111 @@
+"""The top-level pipeline: scene, effects, frames, accumulation, output, backends, agreement."""
+
+from __future__ import annotations
+
+from typing import Annotated, Literal
+
+from pydantic import Field, model_validator
+
+from mfpipe.schemas.common import OutputPath, Strict
+from mfpipe.schemas.effects import Effect
+from mfpipe.schemas.scene import Scene
+
+MAX_SIZE = 16384
+"""Largest output side in pixels."""
+MAX_FRAMES = 1 << 20
+"""Largest multi-frame number n."""
+
+
+class Accumulation(Strict):
+    """The accumulation buffer's storage format and how values are rounded into it."""
+
+    format: Literal["rgba8", "rgba16f", "rgba32f"] = Field(
+        "rgba32f",
+        description="Storage of the multi-frame: 8-bit unorm, half, or single float with a "
+        "float32 rounding residual (compensated: no drift over long runs).",
+    )
+    rounding: Literal["nearest", "stochastic"] = Field(
+        "nearest",
+        description="nearest: round to the closest step; stochastic (rgba8 only): round up with "
+        "probability equal to the fraction, which keeps the 8-bit mean unbiased.",
+    )
+    seed: int = Field(0, ge=0, description="Seed of the stochastic-rounding noise.")
+
+    @model_validator(mode="after")
+    def _stochastic_needs_rgba8(self) -> Accumulation:
+        if self.rounding == "stochastic" and self.format != "rgba8":
+            raise ValueError("stochastic rounding applies to format rgba8 only")
+        return self
+
+
+class Output(Strict):
+    """The image to write and its size."""
+
+    size: tuple[
+        Annotated[int, Field(ge=1, le=MAX_SIZE)], Annotated[int, Field(ge=1, le=MAX_SIZE)]
+    ] = Field((960, 540), description="[width, height] in pixels.")
+    path: OutputPath = Field(
+        "render.png",
+        validate_default=True,
+        description="Output file, relative to the pipeline file's folder; the extension picks "
+        "the format: .png (8-bit sRGB), .exr (linear float), .tif (16-bit sRGB).",
+    )
+
+
+class Agreement(Strict):
+    """Tolerances for comparing two backends' multi-frames (linear RGB, per channel).
+
+    Defaults: measured moderngl/llvmpipe vs warp-cpu agreement (bit-exact on the test scenes;
+    at most 6e-6 mean and 0.00 % of pixels over 0.02 at 1280x720) with a wide margin.
+    """
+
+    pixel: float = Field(
+        0.02, gt=0.0, description="A pixel differs when a channel differs by more than this."
+    )
+    max_share: float = Field(
+        0.001, ge=0.0, le=1.0, description="Largest allowed share of differing pixels (0..1)."
+    )
+    mean_abs: float = Field(
+        1e-4, ge=0.0, description="Largest allowed mean absolute difference (0..1)."
+    )
+
+
+class Pipeline(Strict):
+    """A whole progressive-rendering pipeline, as written in a YAML or JSON file."""
+
+    scene: Scene = Field(description="What is drawn, seen from where, lit how.")
+    effects: list[Effect] = Field(
+        default_factory=list, description="The effect stack; only these effects are simulated."
+    )
+    frames: int = Field(
+        64,
+        ge=1,
+        le=MAX_FRAMES,
+        description="Multi-frame number n: intermediate frames to accumulate.",
+    )
+    accumulation: Accumulation = Field(
+        default_factory=Accumulation, description="Accumulation buffer format and rounding."
+    )
+    output: Output = Field(default_factory=Output, description="Image size and file.")
+    backends: list[str] = Field(
+        ["moderngl", "warp"],
+        min_length=1,
+        description="Backend names in order of preference; the first is the default.",
+    )
+    agreement: Agreement = Field(
+        default_factory=Agreement, description="Tolerances for `mfpipe compare`."
+    )
+
+    @model_validator(mode="after")
+    def _unique(self) -> Pipeline:
+        if len(set(self.backends)) != len(self.backends):
+            raise ValueError(f"backends are listed twice: {self.backends}")
+        kinds = [effect.type for effect in self.effects]
+        doubles = sorted({k for k in kinds if kinds.count(k) > 1})
+        if doubles:
+            raise ValueError(f"each effect may appear once; repeated: {', '.join(doubles)}")
+        return self
+
+    def effect(self, kind: str) -> Effect | None:
+        """The enabled effect of this type, or None."""
+        return next((e for e in self.effects if e.type == kind and e.enabled), None)
