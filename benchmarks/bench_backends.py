@@ -12,8 +12,7 @@ import warnings
 import pytest
 
 import mfpipe
-
-from .scenarios import pipeline
+from benchmarks.scenarios import pipeline
 
 MF_FRAMES = 32
 

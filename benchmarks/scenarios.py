@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from .conftest import SCENES
+from benchmarks.conftest import SCENES
 
 EFFECTS = {
     "antialiasing": {"type": "antialiasing"},
