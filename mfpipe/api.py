@@ -9,8 +9,8 @@ from pathlib import Path
 
 import numpy as np
 
+from mfpipe.contract import Plan
 from mfpipe.imageio import encode, write_image
-from mfpipe.plan import Plan
 from mfpipe.scheduler import Renderer
 from mfpipe.schemas import Pipeline
 

@@ -7,30 +7,12 @@ mfpipe.conventions (reversed-Z).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 import numpy as np
 
 from mfpipe import conventions as cv
-from mfpipe.prepare import PreparedScene
+from mfpipe.contract import CameraSetup, PreparedScene
 from mfpipe.schemas import Camera, DepthOfField, Pipeline
-
-
-@dataclass(frozen=True)
-class CameraSetup:
-    """The camera in the prepared scene's local frame (float64)."""
-
-    eye: np.ndarray
-    target: np.ndarray
-    view: np.ndarray
-    proj: np.ndarray
-    near: float
-    far: float
-    fov: float
-    focal_distance: float
-    proj_scale: float
-    """Pixels per world unit at view depth 1: H / (2 tan(fov / 2))."""
-
 
 FRAME_FILL = 0.9
 """Auto framing: the data's bounding box fills this share of the image's half-extent."""

@@ -16,11 +16,12 @@ from pathlib import Path
 from typing import Any
 
 from mfpipe.camera import camera_setup
+from mfpipe.contract import PreparedScene
 from mfpipe.errors import OutputError, PipelineError, SceneError
 from mfpipe.imageio import check_output
 from mfpipe.loader import Loaded, load_with_marks
 from mfpipe.parse import cut
-from mfpipe.prepare import PreparedScene, prepare_scene
+from mfpipe.prepare import prepare_scene
 from mfpipe.schemas import Pipeline
 from mfpipe.sources import build_layer
 from mfpipe.yaml_marks import printable

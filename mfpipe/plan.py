@@ -9,14 +9,13 @@ from __future__ import annotations
 
 import math
 import warnings
-from dataclasses import dataclass, field
 
 import numpy as np
 
 from mfpipe import conventions as cv
-from mfpipe.camera import CameraSetup, camera_setup
+from mfpipe.camera import camera_setup
+from mfpipe.contract import FrameSamples, Pass, Plan, PreparedScene
 from mfpipe.kernels import disc_kernel, spiral_kernel, square_kernel
-from mfpipe.prepare import PreparedScene
 from mfpipe.schemas import SSAO, AntiAliasing, DepthOfField, Pipeline, SoftShadows
 
 PER_FRAME_INPUTS = ("ndc_offset", "coc", "light", "ssao")
@@ -44,121 +43,6 @@ def resolvable_frames(fmt: str, rounding: str) -> int | None:
     if rounding == "stochastic" or fmt == "rgba32f":
         return None
     return math.ceil(TYPICAL_DIFFERENCE / HALF_STEP[fmt] - 1e-9) - 1
-
-
-@dataclass(frozen=True)
-class Pass:
-    """One render pass: its per-frame inputs, the passes it reads, and what it writes."""
-
-    name: str
-    inputs: tuple[str, ...]
-    reads: tuple[str, ...]
-    writes: tuple[str, ...]
-    doc: str
-
-
-@dataclass(frozen=True)
-class FrameSamples:
-    """All frames' samples, computed once in float64 (backends receive float32 copies)."""
-
-    ndc_offset: np.ndarray
-    """(n, 2) NDC offset per frame: 2 * pixel offset / (W, H)."""
-    coc: np.ndarray
-    """(n, 2) view-space lens offset factor per frame (circle-of-confusion point)."""
-    light_dir: np.ndarray
-    """(n, 3) unit direction towards the light per frame."""
-    light_view_proj: np.ndarray
-    """(n, 4, 4) world(local)-to-light-clip matrix per frame."""
-    ssao: np.ndarray
-    """(n, m, 2) spiral samples (angle radians, alpha in (0, 1)) per frame; m = 0 without SSAO."""
-
-    def frame(self, i: int) -> Frame:
-        """The float32 samples of frame i."""
-        return Frame(
-            index=i,
-            ndc_offset=self.ndc_offset[i].astype(np.float32),
-            coc=self.coc[i].astype(np.float32),
-            light_dir=self.light_dir[i].astype(np.float32),
-            light_view_proj=self.light_view_proj[i].astype(np.float32),
-            ssao=self.ssao[i].astype(np.float32),
-        )
-
-
-@dataclass(frozen=True)
-class Frame:
-    """One intermediate frame's samples, float32, as handed to a backend."""
-
-    index: int
-    ndc_offset: np.ndarray
-    coc: np.ndarray
-    light_dir: np.ndarray
-    light_view_proj: np.ndarray
-    ssao: np.ndarray
-
-
-@dataclass(frozen=True)
-class Plan:
-    """What a backend must do, frame by frame; backends never decide any of it."""
-
-    size: tuple[int, int]
-    frames: int
-    passes: tuple[Pass, ...]
-    varying: frozenset[str]
-    samples: FrameSamples
-    camera: CameraSetup
-    accumulation_format: str
-    rounding: str
-    rounding_seed: int
-    light_intensity: float
-    light_ambient: float
-    background: np.ndarray
-    shadow_map_size: int = 0
-    shadow_bias: float = 0.0
-    """Shadow depth bias in window-depth units of the light's projection."""
-    ssao_radius: float = 0.0
-    ssao_bias: float = 0.0
-    ssao_intensity: float = 0.0
-    notes: tuple[str, ...] = field(default_factory=tuple)
-
-    def has(self, name: str) -> bool:
-        """Whether the plan contains the pass."""
-        return any(p.name == name for p in self.passes)
-
-    def dirty(self, i: int) -> frozenset[str]:
-        """Passes that must run in frame i (all of them in frame 0)."""
-        if i == 0:
-            return frozenset(p.name for p in self.passes)
-        run: set[str] = set()
-        for p in self.passes:  # passes are in dependency order
-            if (
-                p.name == "accumulate"
-                or self.varying.intersection(p.inputs)
-                or run.intersection(p.reads)
-            ):
-                run.add(p.name)
-        return frozenset(run)
-
-    def describe(self) -> dict:
-        """A JSON-ready summary: size, n, passes with per-frame inputs and when they run."""
-        once = self.dirty(1) if self.frames > 1 else frozenset()
-        return {
-            "size": list(self.size),
-            "frames": self.frames,
-            "accumulation": {"format": self.accumulation_format, "rounding": self.rounding},
-            "varying": sorted(self.varying),
-            "passes": [
-                {
-                    "name": p.name,
-                    "inputs": list(p.inputs),
-                    "reads": list(p.reads),
-                    "writes": list(p.writes),
-                    "runs": "every frame" if p.name in once else "frame 0 only",
-                    "doc": p.doc,
-                }
-                for p in self.passes
-            ],
-            "notes": list(self.notes),
-        }
 
 
 LIGHT_BLOCK = 1 << 16

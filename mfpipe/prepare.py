@@ -6,44 +6,14 @@ float32 has a step of 0.5 m at 5e6 m, far coarser than a sub-pixel offset.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 
+from mfpipe.contract import PreparedScene
 from mfpipe.errors import SceneError
 from mfpipe.schemas import Scene
 from mfpipe.sources import Triangles, build_layer
 from mfpipe.sources.notes import collected
 from mfpipe.srgb import srgb_to_linear
-
-
-@dataclass(frozen=True)
-class PreparedScene:
-    """Geometry ready for a backend, in a float64-re-centred frame (world = local + origin)."""
-
-    positions: np.ndarray
-    """(F, 3, 3) float32 vertex positions relative to origin."""
-    normals: np.ndarray
-    """(F, 3) float32 unit face normals (z up for degenerate faces)."""
-    colors: np.ndarray
-    """(F, 3) float32 linear albedo per face."""
-    origin: np.ndarray
-    """(3,) float64 world position of the local frame's origin."""
-    data_bounds: np.ndarray
-    """(2, 3) float64 min/max of the data layers (no ground), local frame."""
-    bounds: np.ndarray
-    """(2, 3) float64 min/max of everything drawn, ground included, local frame."""
-    objects: int
-    """Number of data objects (boxes, cells, meshes)."""
-    background: np.ndarray
-    """(3,) float32 linear background colour."""
-    notes: tuple[str, ...] = ()
-    """The data notes (DataWarning messages) of building the layers, in order, each once."""
-
-    @property
-    def triangle_count(self) -> int:
-        """Number of triangles, ground included."""
-        return len(self.positions)
 
 
 def face_normals(positions: np.ndarray) -> np.ndarray:

@@ -14,9 +14,10 @@ from collections.abc import Iterable
 import numpy as np
 
 from mfpipe.backends import Backend, create
+from mfpipe.contract import Plan, PreparedScene
 from mfpipe.loader import load, validate
-from mfpipe.plan import Plan, make_plan
-from mfpipe.prepare import PreparedScene, prepare_scene
+from mfpipe.plan import make_plan
+from mfpipe.prepare import prepare_scene
 from mfpipe.schemas import Pipeline
 
 PASS_DEPENDS_ON = {

@@ -22,7 +22,8 @@ from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 from mfpipe import SceneError, load
-from mfpipe.prepare import PreparedScene, prepare_scene
+from mfpipe.contract import PreparedScene
+from mfpipe.prepare import prepare_scene
 from mfpipe.sources import DataWarning
 
 FUZZ = settings(

@@ -15,8 +15,9 @@ import pytest
 
 import mfpipe
 from mfpipe import backends
+from mfpipe.contract import PreparedScene
 from mfpipe.plan import make_plan
-from mfpipe.prepare import PreparedScene, prepare_scene
+from mfpipe.prepare import prepare_scene
 from mfpipe.schemas import Pipeline
 from tests.conftest import boxes_pipeline
 

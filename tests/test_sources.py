@@ -378,6 +378,17 @@ def test_polygon_holes_are_kept(tmp_path: Path) -> None:
     assert closed_volume(tri) == pytest.approx(84.0)
 
 
+def test_an_empty_hole_cuts_nothing_out(tmp_path: Path) -> None:
+    """A hole ring given as [] (fuzzing found it: earcut was handed a zero-length ring and
+    raised ValueError) leaves the polygon whole."""
+    outer = [[0, 0], [10, 0], [10, 10], [0, 10], [0, 0]]
+    (tmp_path / "e.geojson").write_text(json.dumps(feature_collection([outer, []])))
+    tri = quiet_build({"type": "extrude", "path": "e.geojson", "projection": "none"}, tmp_path)
+    area, _ = tops(tri)
+    assert area.sum() == pytest.approx(100.0)
+    assert closed_volume(tri) == pytest.approx(100.0)
+
+
 def test_self_intersecting_polygon_is_repaired_and_counted(tmp_path: Path) -> None:
     bowtie = [[0, 0], [10, 10], [10, 0], [0, 10], [0, 0]]
     square = [[20, 0], [30, 0], [30, 10], [20, 10], [20, 0]]

@@ -18,9 +18,10 @@ import pytest
 
 from mfpipe import backends
 from mfpipe import conventions as cv
+from mfpipe.contract import Plan, PreparedScene
 from mfpipe.errors import BackendUnavailable
-from mfpipe.plan import Plan, make_plan
-from mfpipe.prepare import PreparedScene, face_normals
+from mfpipe.plan import make_plan
+from mfpipe.prepare import face_normals
 from mfpipe.schemas import Pipeline
 
 SIZE = (64, 48)

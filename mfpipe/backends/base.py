@@ -11,8 +11,7 @@ from typing import ClassVar, Literal
 
 import numpy as np
 
-from mfpipe.plan import Frame, Plan
-from mfpipe.prepare import PreparedScene
+from mfpipe.contract import Frame, Plan, PreparedScene
 
 Readable = Literal["accumulated", "frame", "depth", "normal", "albedo", "ao", "shadow_map"]
 """Buffers read() returns; "depth" and "shadow_map" are reversed-Z window depth (1 at the near

@@ -2,8 +2,8 @@
 
 from __future__ import annotations
 
+from mfpipe.contract import Plan
 from mfpipe.errors import BackendUnavailable
-from mfpipe.plan import Plan
 
 
 def host_memory() -> tuple[int, str] | None:

@@ -17,6 +17,9 @@ def _caps(parts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     for k, polygon in enumerate(parts):
         rings = [polygon.exterior, *polygon.interiors]
         coords = [np.asarray(ring.coords)[:-1, :2] for ring in rings]  # drop the closing vertex
+        if len(coords[0]) < 3:
+            continue  # an empty exterior encloses nothing
+        coords = [c for c in coords if len(c) >= 3]  # an empty hole cuts nothing out
         xy = np.concatenate(coords)
         ends = np.cumsum([len(c) for c in coords]).astype(np.uint32)
         # Triangulate relative to one vertex: earcut's arithmetic then sees small numbers.

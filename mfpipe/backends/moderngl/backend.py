@@ -24,9 +24,8 @@ from mfpipe.backends.moderngl.raster import GeometryPass, vertex_data
 from mfpipe.backends.moderngl.shade import ShadePass
 from mfpipe.backends.moderngl.shadow import ShadowPass
 from mfpipe.backends.moderngl.ssao import SSAOPass
+from mfpipe.contract import Frame, Plan, PreparedScene
 from mfpipe.errors import BackendUnavailable
-from mfpipe.plan import Frame, Plan
-from mfpipe.prepare import PreparedScene
 
 _DTYPES = {"f1": np.uint8, "f2": np.float16, "f4": np.float32}
 

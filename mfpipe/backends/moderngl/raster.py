@@ -6,9 +6,8 @@ import moderngl
 import numpy as np
 
 from mfpipe.backends.moderngl.context import Limits, Resources, mat4
+from mfpipe.contract import Frame, Plan, PreparedScene
 from mfpipe.errors import BackendUnavailable
-from mfpipe.plan import Frame, Plan
-from mfpipe.prepare import PreparedScene
 
 # Fill rule, as Mesa llvmpipe 22.3 rasterizes into these framebuffers (measured with squares
 # and fans whose edges pass exactly through pixel centres): a centre on an edge belongs to the

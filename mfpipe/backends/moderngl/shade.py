@@ -9,7 +9,7 @@ from mfpipe.backends.moderngl.context import Resources, mat4
 from mfpipe.backends.moderngl.raster import FACE_ROW_BITS, GeometryPass
 from mfpipe.backends.moderngl.shadow import ShadowPass
 from mfpipe.backends.moderngl.ssao import SSAOPass
-from mfpipe.plan import Frame, Plan
+from mfpipe.contract import Frame, Plan
 
 
 class ShadePass:

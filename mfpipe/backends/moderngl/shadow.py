@@ -5,7 +5,7 @@ from __future__ import annotations
 import moderngl
 
 from mfpipe.backends.moderngl.context import Resources, mat4
-from mfpipe.plan import Frame
+from mfpipe.contract import Frame
 
 
 class ShadowPass:

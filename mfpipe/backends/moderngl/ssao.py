@@ -7,8 +7,8 @@ import numpy as np
 
 from mfpipe.backends.moderngl.context import Resources
 from mfpipe.backends.moderngl.raster import FACE_ROW_BITS, GeometryPass
+from mfpipe.contract import Frame, Plan
 from mfpipe.conventions import SSAO_EPSILON
-from mfpipe.plan import Frame, Plan
 
 DEGREES = np.arange(360, dtype=np.float32) * np.float32(np.pi / 180.0)
 """The 360 per-pixel rotations of conventions.ssao_rotation, in radians (float32)."""

@@ -26,9 +26,8 @@ from mfpipe.backends.warp.raster import GeometryPass, SceneArrays
 from mfpipe.backends.warp.shade import ShadePass
 from mfpipe.backends.warp.shadow import ShadowPass
 from mfpipe.backends.warp.ssao import SSAOPass
+from mfpipe.contract import Frame, Plan, PreparedScene
 from mfpipe.errors import BackendUnavailable
-from mfpipe.plan import Frame, Plan
-from mfpipe.prepare import PreparedScene
 
 _ACC_BYTES = {"rgba32f": 32, "rgba16f": 8, "rgba8": 4}
 """Accumulation bytes per pixel (rgba32f: the sum and its rounding residual)."""

@@ -37,9 +37,8 @@ from mfpipe.backends.warp.triangles import (
     fma,
 )
 from mfpipe.backends.warp.triangles import setup as setup_kernel
+from mfpipe.contract import Frame, Plan, PreparedScene
 from mfpipe.errors import BackendUnavailable
-from mfpipe.plan import Frame, Plan
-from mfpipe.prepare import PreparedScene
 
 wp = warp()
 wp.set_module_options({"enable_backward": False})

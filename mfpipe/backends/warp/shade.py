@@ -18,7 +18,7 @@ from mfpipe.backends.warp.raster import GeometryPass, mat44
 from mfpipe.backends.warp.shadow import ShadowPass
 from mfpipe.backends.warp.ssao import SSAOPass
 from mfpipe.backends.warp.triangles import bits_float
-from mfpipe.plan import Frame, Plan
+from mfpipe.contract import Frame, Plan
 
 wp = warp()
 wp.set_module_options({"enable_backward": False})

@@ -6,7 +6,7 @@ import numpy as np
 
 from mfpipe.backends.warp.context import Launcher
 from mfpipe.backends.warp.raster import Rasterizer, SceneArrays
-from mfpipe.plan import Frame
+from mfpipe.contract import Frame
 
 
 class ShadowPass:

@@ -20,8 +20,8 @@ import numpy as np
 
 from mfpipe.backends.warp.context import Launcher, warp
 from mfpipe.backends.warp.raster import GeometryPass
+from mfpipe.contract import Frame, Plan
 from mfpipe.conventions import SSAO_EPSILON
-from mfpipe.plan import Frame, Plan
 
 wp = warp()
 wp.set_module_options({"enable_backward": False})
