@@ -117,3 +117,51 @@ def test_size_above_the_gl_limit_is_refused_before_allocating(target: str) -> No
         backend.open(scene, plan)
     assert str(limits.texture) in str(error.value)
     assert backend.resources is None
+
+
+def test_moderngl_is_inside_the_pin_of_its_internals() -> None:
+    """The moderngl installed is inside internals.PIN (pyproject.toml pins the same range) and
+    has every private attribute internals.py uses: else this fails naming the pin to revisit."""
+    import importlib.metadata
+    import tomllib
+    from pathlib import Path
+
+    import moderngl
+    from packaging.requirements import Requirement
+    from packaging.specifiers import SpecifierSet
+
+    from mfpipe.backends.moderngl import internals
+
+    installed = importlib.metadata.version("moderngl")
+    pin = SpecifierSet(internals.PIN)
+    assert installed in pin, (
+        f"moderngl {installed} is outside the pin moderngl{internals.PIN} of "
+        "mfpipe/backends/moderngl/internals.py: check its private API use (mglo, "
+        "mgl.InvalidObject, Context.__new__, vars(ctx)) against this version, then move PIN "
+        "and the pin in pyproject.toml")
+    project = tomllib.loads((Path(__file__).parent.parent / "pyproject.toml").read_text())
+    pins = {r.name: r.specifier for r in map(Requirement, project["project"]["dependencies"])}
+    assert pins["moderngl"] == pin, f"pyproject pins moderngl{pins['moderngl']}, internals {pin}"
+    for path in internals.ATTRIBUTES:
+        owner: object = moderngl
+        for part in path.split("."):
+            assert hasattr(owner, part), (
+                f"moderngl {installed} has no moderngl.{path}, which internals.py (pinned "
+                f"moderngl{internals.PIN}) uses: the pin is outgrown")
+            owner = getattr(owner, part)
+
+
+@needs_egl
+def test_the_context_state_internals_copies_exists() -> None:
+    """A context's vars() holds the attributes wrap_context copies into each wrapper."""
+    from mfpipe.backends.moderngl import internals
+
+    ctx = context.create_context()
+    try:
+        missing = [a for a in internals.CONTEXT_STATE if a not in internals.context_state(ctx)]
+        assert not missing, (f"moderngl.Context has no {missing} in vars(): internals.py "
+                             f"(pinned moderngl{internals.PIN}) is outgrown")
+        assert not internals.released(ctx)
+    finally:
+        ctx.release()
+    assert internals.released(ctx)

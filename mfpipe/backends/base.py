@@ -27,15 +27,23 @@ class Backend(ABC):
     """
 
     name: ClassVar[str]
+    """The registry's name of the backend (its entry point in the group mfpipe.backends)."""
     capabilities: ClassVar[frozenset[str]] = frozenset()
     """Feature flags tests and callers select on (never on the name)."""
 
     def __init__(self, device: str | None = None) -> None:
         self.device = device
+        """The device asked for (None: the backend's default), e.g. 'cuda:0' for warp."""
         self.plan: Plan | None = None
+        """The plan of the last open() or update(); None before open()."""
         self.profile = False
-        """When True, every pass is synchronised and timed into pass_times (slower)."""
+        """When True, every pass is synchronised and timed into pass_times (slower); the
+        scheduler sets it before open()."""
         self.pass_times: dict[str, list[float]] = defaultdict(list)
+        """Seconds of each run of each pass, by pass name (only while profile is True)."""
+        self.setup_times: dict[str, float] = {}
+        """Seconds of the parts of the last open(), by name (e.g. warp's 'compile:<module>');
+        the scheduler reports them as 'open:<name>'. {} when the backend times nothing."""
 
     @contextmanager
     def timed(self, name: str) -> Iterator[None]:
@@ -67,6 +75,13 @@ class Backend(ABC):
         """What this backend renders with here (driver, device), for `mfpipe backends`; '' when
         it cannot start."""
         return ""
+
+    @classmethod
+    @abstractmethod
+    def live_resources(cls) -> int:
+        """How many device objects of this backend are alive in the whole process (GL objects
+        not released, device arrays holding memory): 0 when every instance is closed. Leak
+        checks call this; it must not start the backend."""
 
     @abstractmethod
     def open(self, scene: PreparedScene, plan: Plan) -> None:

@@ -10,6 +10,7 @@ import numpy as np
 
 from mfpipe.backends.base import Backend, Readable
 from mfpipe.backends.memory import check_memory, host_memory
+from mfpipe.backends.moderngl import internals
 from mfpipe.backends.moderngl.accumulate import AccumulatePass
 from mfpipe.backends.moderngl.context import (
     Limits,
@@ -80,6 +81,11 @@ class ModernGLBackend(Backend):
     def unavailable_reason(cls, device: str | None = None) -> str | None:
         """None if an EGL context of the needed OpenGL with float targets can be made (cached)."""
         return unavailable_reason(device)
+
+    @classmethod
+    def live_resources(cls) -> int:
+        """moderngl contexts and GL objects alive in the process that are not released."""
+        return internals.live_objects()
 
     @classmethod
     def runs_on(cls, device: str | None = None) -> str:

@@ -5,7 +5,6 @@ from __future__ import annotations
 import ctypes
 import functools
 import re
-from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass
 from importlib import resources
@@ -14,6 +13,7 @@ from typing import TypeVar
 import moderngl
 import numpy as np
 
+from mfpipe.backends.moderngl import internals
 from mfpipe.errors import BackendUnavailable
 
 GL_VERSION_REQUIRED = 450
@@ -52,12 +52,10 @@ def shared_context(factory: Callable[[], moderngl.Context] = create_context) -> 
     the wrapper, never the shared context."""
     if not _SHARED:
         first = factory()
-        _SHARED.update(vars(first))
+        _SHARED.update(internals.context_state(first))
         # moderngl keeps `first` as its default context: leave it looking released.
-        first.mglo = moderngl.mgl.InvalidObject()
-    ctx = moderngl.Context.__new__(moderngl.Context)
-    vars(ctx).update(_SHARED, _info=None, _extensions=None, extra=None, _objects=deque())
-    return ctx
+        internals.invalidate(first)
+    return internals.wrap_context(_SHARED)
 
 
 def _offered_version() -> str | None:
@@ -233,7 +231,7 @@ class Resources:
 
     def live(self) -> int:
         """How many tracked GL objects are not released yet."""
-        return sum(not isinstance(o.mglo, moderngl.mgl.InvalidObject) for o in self.objects)
+        return sum(not internals.released(o) for o in self.objects)
 
     def buffer(self, data: bytes) -> moderngl.Buffer:
         """A static vertex buffer."""
@@ -319,15 +317,15 @@ class Resources:
     def release(self) -> None:
         """Release every object (newest first), then this wrapper of the context (the shared
         EGL context itself stays for the next backend, see shared_context); safe twice."""
-        if isinstance(self.ctx.mglo, moderngl.mgl.InvalidObject):
+        if internals.released(self.ctx):
             return
         self.activate()
         if self.objects and isinstance(self.objects[0], moderngl.Framebuffer):
             self.objects[0].use()  # the default framebuffer of reset()
         for obj in reversed(self.objects):
             obj.release()
-        if self.ctx.mglo is _SHARED.get("mglo"):
-            self.ctx.mglo = moderngl.mgl.InvalidObject()
+        if internals.holds(self.ctx, _SHARED):
+            internals.invalidate(self.ctx)
         else:
             self.ctx.release()
 

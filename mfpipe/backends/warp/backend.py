@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import gc
+import sys
 import time
 from typing import ClassVar, get_args
 
@@ -67,7 +69,6 @@ class WarpBackend(Backend):
 
     def __init__(self, device: str | None = None) -> None:
         super().__init__(device)
-        self.setup_times: dict[str, float] = {}
         self.launcher: Launcher | None = None
         self.scene: SceneArrays | None = None
         self.geometry: GeometryPass | None = None
@@ -81,6 +82,16 @@ class WarpBackend(Backend):
     def unavailable_reason(cls, device: str | None = None) -> str | None:
         """None if warp starts here and the device exists; else why not."""
         return unavailable_reason(device)
+
+    @classmethod
+    def live_resources(cls) -> int:
+        """warp arrays holding memory in the process (type annotations, which hold none, are
+        not counted); 0 when warp was never imported."""
+        wp = sys.modules.get("warp")
+        if wp is None:
+            return 0
+        return sum(isinstance(o, wp.array) and getattr(o, "ptr", None) is not None
+                   for o in gc.get_objects())
 
     @classmethod
     def runs_on(cls, device: str | None = None) -> str:
