@@ -13,64 +13,10 @@ import mfpipe
 from mfpipe import backends
 from mfpipe import conventions as cv
 from mfpipe.srgb import srgb_to_linear
-from tests.conftest import boxes_pipeline
+from tests.helpers import boxes_pipeline, pixel_indices, polygon_coverage, window_points
 
 GROUND = np.float32(srgb_to_linear((0.82, 0.82, 0.8)))
 """Linear albedo of the default ground plane."""
-
-
-def window_points(renderer: mfpipe.Renderer, points: np.ndarray) -> np.ndarray:
-    """(k, 2) window coordinates (x, y up, pixels) of world points, in float64, no offsets."""
-    plan = renderer.plan
-    local = np.asarray(points, np.float64) - renderer.scene.origin
-    clip = (plan.camera.proj @ plan.camera.view @ np.c_[local, np.ones(len(local))].T).T
-    ndc = clip[:, :2] / clip[:, 3:]
-    return (ndc + 1.0) / 2.0 * np.array(plan.size, np.float64)
-
-
-def pixel_indices(renderer: mfpipe.Renderer, points: list) -> tuple[np.ndarray, np.ndarray]:
-    """(rows, cols) in a top-row-first image of the pixels that contain the world points."""
-    win = window_points(renderer, np.asarray(points))
-    height = renderer.plan.size[1]
-    return height - 1 - np.floor(win[:, 1]).astype(int), np.floor(win[:, 0]).astype(int)
-
-
-def polygon_coverage(polygon: np.ndarray, width: int, height: int) -> np.ndarray:
-    """Exact area of each pixel square inside a convex polygon (window coordinates), top first."""
-    if _cross(polygon[1] - polygon[0], polygon[2] - polygon[0]) < 0:
-        polygon = polygon[::-1]
-    coverage = np.zeros((height, width))
-    (x0, y0), (x1, y1) = np.floor(polygon.min(0)).astype(int), np.ceil(polygon.max(0)).astype(int)
-    for y in range(max(y0, 0), min(y1, height)):
-        for x in range(max(x0, 0), min(x1, width)):
-            square = [np.array(p, float) for p in ((x, y), (x + 1, y), (x + 1, y + 1), (x, y + 1))]
-            for a, b in zip(polygon, np.roll(polygon, -1, axis=0), strict=True):
-                square = _clip(square, a, b)
-            if len(square) >= 3:
-                px, py = np.array(square).T
-                area = 0.5 * abs(np.dot(px, np.roll(py, -1)) - np.dot(py, np.roll(px, -1)))
-                coverage[height - 1 - y, x] = area
-    return coverage
-
-
-def _cross(u: np.ndarray, v: np.ndarray) -> float:
-    """z of the cross product of two 2D vectors."""
-    return float(u[0] * v[1] - u[1] * v[0])
-
-
-def _clip(points: list, a: np.ndarray, b: np.ndarray) -> list:
-    """Sutherland-Hodgman: the part of a polygon on the left of the directed line a -> b."""
-    def side(p: np.ndarray) -> float:
-        return _cross(b - a, p - a)
-
-    out = []
-    for p, q in zip(points, points[1:] + points[:1], strict=True):
-        sp, sq = side(p), side(q)
-        if sp >= 0:
-            out.append(p)
-        if sp * sq < 0:
-            out.append(p + (q - p) * (sp / (sp - sq)))
-    return out
 
 
 def test_antialiasing_converges_to_exact_area_coverage(backend: str) -> None:

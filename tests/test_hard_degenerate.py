@@ -13,8 +13,7 @@ import numpy as np
 import pytest
 
 import mfpipe
-from tests.conftest import boxes_pipeline
-from tests.test_effects import polygon_coverage, window_points
+from tests.helpers import boxes_pipeline, polygon_coverage, window_points
 
 ALL_EFFECTS = [
     {"type": "antialiasing"},

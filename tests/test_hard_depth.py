@@ -20,8 +20,7 @@ import pytest
 import mfpipe
 from mfpipe import backends, prepare
 from mfpipe import conventions as cv
-from tests.conftest import boxes_pipeline, ground_hits
-from tests.test_effects import polygon_coverage, window_points
+from tests.helpers import boxes_pipeline, ground_hits, polygon_coverage, window_points
 
 FLAT = {"intensity": 0.0, "ambient": 1.0}
 """Light that shades every pixel with its albedo, so IFs tell faces apart by colour."""

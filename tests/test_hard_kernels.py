@@ -16,8 +16,7 @@ from mfpipe import kernels
 from mfpipe.plan import make_plan
 from mfpipe.prepare import prepare_scene
 from mfpipe.schemas import Pipeline
-from tests.conftest import boxes_pipeline
-from tests.test_kernels import min_distance
+from tests.helpers import boxes_pipeline, min_distance
 
 EDGE_SIZES = (1, 2, 3, 5, 7, 13, 97, 257, 1021, 4096)
 """One, two, three, primes (no square or rectangular layout fits them) and the 4096 maximum."""

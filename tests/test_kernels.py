@@ -9,22 +9,12 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from mfpipe import kernels
+from tests.helpers import min_distance
 
 GOLDEN_ANGLE = math.pi * (3 - math.sqrt(5))
 SIZES = (1, 2, 3, 7, 16, 64, 97, 4096)
 DOMAINS = {"square": kernels.square_kernel, "disc": kernels.disc_kernel}
 RANDOM_KINDS = ("poisson", "halton", "golden_angle", "uniform")
-
-
-def min_distance(points: np.ndarray) -> float:
-    """Smallest pairwise Euclidean distance of a (k >= 2, 2) set, brute force in row blocks."""
-    best = math.inf
-    for start in range(0, len(points), 512):
-        block = points[start : start + 512]
-        squared = np.sum((block[:, None, :] - points[None, :, :]) ** 2, axis=-1)
-        squared[np.arange(len(block)), np.arange(start, start + len(block))] = math.inf
-        best = min(best, float(squared.min()))
-    return math.sqrt(best)
 
 
 def assert_in_domain(points: np.ndarray, domain: str) -> None:
