@@ -186,7 +186,7 @@ def test_size_above_the_gl_limits_is_refused_before_allocating(monkeypatch) -> N
     a shadow map above it is refused the same way."""
     from mfpipe.backends.moderngl import backend as gl_backend
     from mfpipe.backends.moderngl.context import Limits
-    from tests.test_long_runs import live_gl_objects
+    live_gl_objects = backends._registered()["moderngl"].load().live_resources
 
     monkeypatch.setattr(Limits, "of", classmethod(lambda cls, ctx: cls(256, (256, 256), 256)))
     assert gl_backend.Limits is Limits
@@ -205,7 +205,7 @@ def test_size_above_the_warp_limit_is_refused_before_allocating(monkeypatch) -> 
     """The warp rasterizer's own size limit (lowered to 256 to test it; the real one equals the
     schema's maximum): refused before any array is allocated, naming the limit."""
     from mfpipe.backends.warp import backend as warp_backend
-    from tests.test_long_runs import live_warp_arrays
+    live_warp_arrays = backends._registered()["warp"].load().live_resources
 
     class Small(warp_backend.Limits):
         def __init__(self) -> None:

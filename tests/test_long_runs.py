@@ -1,5 +1,6 @@
-"""Long runs and many runs: memory, GL objects, warp arrays and threads stay bounded, and every
-backend resource is released on close and on error."""
+"""Long runs and many runs: memory, device objects and threads stay bounded, and every backend
+resource is released on close and on error. Device objects are counted by each backend's own
+hook, `Backend.live_resources()` (GL objects for moderngl, warp arrays holding memory for warp)."""
 
 from __future__ import annotations
 
@@ -13,7 +14,7 @@ import pytest
 
 from mfpipe import backends, render
 from mfpipe.scheduler import Renderer
-from tests.conftest import boxes_pipeline
+from tests.helpers import backend_class, boxes_pipeline
 
 BOX = {"x": 0, "y": 0, "width": 1, "depth": 1, "height": 1}
 PIPELINES = [
@@ -67,48 +68,22 @@ def rss() -> int:
     raise AssertionError("no RssAnon in /proc/self/status")
 
 
-def live_gl_objects() -> int:
-    """moderngl contexts and objects alive in this process that are not released."""
-    import moderngl
-
-    kinds = tuple(
-        getattr(moderngl, name)
-        for name in (
-            "Context",
-            "Buffer",
-            "Texture",
-            "Framebuffer",
-            "Program",
-            "VertexArray",
-            "Renderbuffer",
-            "Sampler",
-            "Query",
-            "Scope",
-            "TextureArray",
-            "TextureCube",
-            "Texture3D",
-            "ComputeShader",
-        )
-        if hasattr(moderngl, name)
-    )
-    return sum(
-        isinstance(o, kinds) and not isinstance(o.mglo, moderngl.mgl.InvalidObject)
-        for o in gc.get_objects()
-    )
-
-
-def live_warp_arrays() -> int:
-    """warp arrays that hold memory (type annotations, which hold none, are not counted)."""
-    import warp
-
-    return sum(
-        isinstance(o, warp.array) and getattr(o, "ptr", None) is not None for o in gc.get_objects()
-    )
-
-
 def available() -> list[str]:
     """The backends that can start here (the long run alternates between them)."""
     return [s.name for s in backends.status() if s.available]
+
+
+def live_resources() -> dict[str, int]:
+    """Device objects alive in this process, per registered backend whose plugin loads (a
+    plugin that cannot even import holds none), each counted by its Backend.live_resources."""
+    counts = {}
+    for name, entry in backends._registered().items():
+        try:
+            cls = entry.load()
+        except Exception:
+            continue
+        counts[name] = cls.live_resources()
+    return counts
 
 
 def runs() -> Iterator[tuple[int, str, dict]]:
@@ -119,12 +94,12 @@ def runs() -> Iterator[tuple[int, str, dict]]:
         yield i, names[i % len(names)], data
 
 
-def test_200_renders_keep_memory_and_gl_objects_bounded() -> None:
+def test_200_renders_keep_memory_and_device_objects_bounded() -> None:
     """200 renders on alternating backends, pipelines and sizes: after WARM_UP renders, RSS
     grows by at most RSS_BOUND and tracked objects by at most OBJECT_BOUND; after every
-    render no GL object and no warp array is left alive, and no thread."""
+    render no device object of any backend is left alive, and no thread."""
     if len(available()) < 2:
-        pytest.fail(f"both backends are needed; available: {available()}")
+        pytest.fail(f"two backends are needed; available: {available()}")
     threads = set(threading.enumerate())
     start_rss = start_objects = 0
     for i, name, data in runs():
@@ -135,8 +110,8 @@ def test_200_renders_keep_memory_and_gl_objects_bounded() -> None:
         if i == WARM_UP - 1:
             start_rss, start_objects = rss(), len(gc.get_objects())
         if i % 10 == 9:
-            assert live_gl_objects() == 0, f"GL objects alive after render {i + 1}"
-            assert live_warp_arrays() == 0, f"warp arrays alive after render {i + 1}"
+            live = live_resources()
+            assert not any(live.values()), f"device objects alive after render {i + 1}: {live}"
             assert not set(threading.enumerate()) - threads, f"threads left after render {i + 1}"
     grown, objects = rss() - start_rss, len(gc.get_objects()) - start_objects
     MEASURED.update(
@@ -171,61 +146,28 @@ def test_opening_and_closing_a_backend_does_not_grow(backend: str) -> None:
     )
 
 
-def _backend_class(name: str) -> type:
-    """The class a backend name resolves to (creating an instance opens nothing)."""
-    return type(backends.create(name))
-
-
 def _assert_released(threads: set[threading.Thread]) -> None:
-    """No GL object or warp array alive, and no thread beyond those of before."""
-    assert live_gl_objects() == 0, "GL objects (or a context) left alive"
-    assert live_warp_arrays() == 0, "warp arrays left alive"
+    """No device object of any backend alive, and no thread beyond those of before."""
+    live = live_resources()
+    assert not any(live.values()), f"device objects (or a context) left alive: {live}"
     assert not set(threading.enumerate()) - threads, "threads left running"
 
 
-def _resources(root: object, depth: int = 4) -> list[object]:
-    """GL objects and warp arrays reachable from a backend's attributes (a few levels deep)."""
-    import moderngl
-    import warp
-
-    found: list[object] = []
-    seen: set[int] = set()
-    todo = [(root, 0)]
-    while todo:
-        obj, level = todo.pop()
-        if id(obj) in seen:
-            continue
-        seen.add(id(obj))
-        is_gl = isinstance(obj, moderngl.Context) or hasattr(obj, "mglo")
-        if is_gl or (isinstance(obj, warp.array) and getattr(obj, "ptr", None) is not None):
-            found.append(obj)
-        elif level < depth:
-            children = obj if isinstance(obj, list | tuple) else getattr(obj, "__dict__", {})
-            values = children.values() if isinstance(children, dict) else children
-            todo.extend((child, level + 1) for child in values)
-    return found
-
-
 def test_close_releases_everything(backend: str) -> None:
-    """Every GL object and warp array the open backend holds is released (GL) or freed (warp)
-    by close, which is safe twice; no thread is left; the backend then refuses work."""
-    import weakref
-
-    import moderngl
-
+    """Every device object the open backend holds (at least 5, counted by its own
+    live_resources) is released by close, which is safe twice; no thread is left; the backend
+    then refuses work."""
+    cls = backend_class(backend)
     threads = set(threading.enumerate())
+    before = cls.live_resources()
     renderer = Renderer({**PIPELINES[1], "output": {"size": [32, 24]}}, backend)
     renderer.run()
-    held = _resources(renderer.backend)
-    assert len(held) >= 5, f"found only {len(held)} resources to watch"
-    gl = [o for o in held if hasattr(o, "mglo")]
-    arrays = [weakref.ref(o) for o in held if not hasattr(o, "mglo")]
-    del held
+    held = cls.live_resources() - before
+    assert held >= 5, f"found only {held} resources to watch"
     renderer.close()
     renderer.close()  # safe twice
     gc.collect()
-    assert all(isinstance(o.mglo, moderngl.mgl.InvalidObject) for o in gl), "GL objects kept"
-    assert all(ref() is None for ref in arrays), "warp arrays kept alive"
+    assert cls.live_resources() == 0, f"{backend}: device objects kept after close"
     _assert_released(threads)
     with pytest.raises(RuntimeError, match="not open"):
         renderer.image()
@@ -234,7 +176,7 @@ def test_close_releases_everything(backend: str) -> None:
 def test_error_inside_a_render_releases_everything(backend: str, monkeypatch) -> None:
     """A backend error in frame 2 of a render: the error reaches the caller and the context,
     arrays and threads are released anyway."""
-    cls = _backend_class(backend)
+    cls = backend_class(backend)
     original = cls.render
 
     def failing(self: object, frame: object, dirty: frozenset[str]) -> None:
@@ -252,7 +194,7 @@ def test_error_inside_a_render_releases_everything(backend: str, monkeypatch) ->
 def test_error_while_opening_releases_what_was_allocated(backend: str, monkeypatch) -> None:
     """An error after the backend allocated its passes (simulated at the end of its build):
     Renderer raises it and nothing stays allocated."""
-    cls = _backend_class(backend)
+    cls = backend_class(backend)
     original = cls._build
 
     def failing(self: object, *args: object) -> None:
