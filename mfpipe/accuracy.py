@@ -19,7 +19,8 @@ from pathlib import Path
 
 import numpy as np
 
-from mfpipe import metrics, references
+from mfpipe import effects, metrics, references
+from mfpipe.effects import KERNEL_SWEEP, Sweep
 from mfpipe.imageio import atomic_path
 from mfpipe.loader import load
 from mfpipe.plots import plot_sweep
@@ -28,17 +29,18 @@ from mfpipe.schemas import Pipeline
 
 DEFAULT_FRAMES = (1, 2, 4, 8, 16, 32, 64, 128, 256)
 TARGET_PSNR = 40.0
-TARGET_FLIP = 0.01
-KERNELS = ("poisson", "halton", "golden_angle", "grid", "uniform")
 FORMATS = (
     ("rgba8", "nearest"),
     ("rgba8", "stochastic"),
     ("rgba16f", "nearest"),
     ("rgba32f", "nearest"),
 )
-SSAO_SAMPLES = (2, 4, 8, 16)
-SHADOW_MAPS = (512, 1024, 2048, 4096)
-SWEEPS = ("kernel", "format", "ssao_samples", "shadow_map")
+EFFECT_SWEEPS: dict[str, Sweep] = {
+    sweep.name: sweep for rule in effects.RULES for sweep in rule.sweeps
+}
+"""The effects' own sweeps (their rules'), by name; effects sharing one are swept together."""
+SWEEPS = (KERNEL_SWEEP.name, "format", *(n for n in EFFECT_SWEEPS if n != KERNEL_SWEEP.name))
+"""Every sweep, in report order: the kernel, the accumulation format, then the effects' own."""
 
 
 @dataclass
@@ -120,44 +122,32 @@ def stacks(pipeline: Pipeline) -> dict[str, dict]:
     return out
 
 
-def _set_kernel(data: dict, kind: str) -> dict:
-    effects = [
-        {**e, "kernel": {**e["kernel"], "type": kind}} if e["type"] != "ssao" else e
+def _swept(data: dict, sweep: Sweep, option: object) -> dict:
+    """The stack with the option set on every effect whose rule has this sweep."""
+    swept = [
+        sweep.apply(e, option) if sweep in effects.rule_for(e).sweeps else e
         for e in data["effects"]
     ]
-    return {**data, "effects": effects}
-
-
-def _set_effect(data: dict, kind: str, key: str, value: object) -> dict:
-    effects = [{**e, key: value} if e["type"] == kind else e for e in data["effects"]]
-    return {**data, "effects": effects}
+    return {**data, "effects": swept}
 
 
 def variants(data: dict, sweeps: tuple[str, ...]) -> Iterator[tuple[str, str, dict]]:
     """(sweep, option, pipeline data) for every option of the requested sweeps that applies;
     the pipeline as written ('base') when none applies."""
-    types = {e["type"] for e in data["effects"]}
+    own = {s.name for e in data["effects"] for s in effects.rule_for(e).sweeps}
     swept = False
-    if "kernel" in sweeps and types - {"ssao"}:
-        for kind in KERNELS:
-            swept = True
-            yield "kernel", kind, _set_kernel(data, kind)
-    if "format" in sweeps:
-        for fmt, rounding in FORMATS:
-            swept = True
-            yield (
-                "format",
-                f"{fmt} {rounding}",
-                {**data, "accumulation": {"format": fmt, "rounding": rounding, "seed": 0}},
-            )
-    if "ssao_samples" in sweeps and "ssao" in types:
-        for m in SSAO_SAMPLES:
-            swept = True
-            yield "ssao_samples", f"m={m}", _set_effect(data, "ssao", "samples_per_frame", m)
-    if "shadow_map" in sweeps and "soft_shadows" in types:
-        for size in SHADOW_MAPS:
-            swept = True
-            yield "shadow_map", f"{size}", _set_effect(data, "soft_shadows", "map_size", size)
+    for name in SWEEPS:
+        if name not in sweeps or (name != "format" and name not in own):
+            continue
+        swept = True
+        if name == "format":
+            for fmt, rounding in FORMATS:
+                accumulation = {"format": fmt, "rounding": rounding, "seed": 0}
+                yield "format", f"{fmt} {rounding}", {**data, "accumulation": accumulation}
+            continue
+        sweep = EFFECT_SWEEPS[name]
+        for option in sweep.options:
+            yield name, sweep.label.format(option), _swept(data, sweep, option)
     if not swept:
         yield "base", "as written", data
 
@@ -165,10 +155,9 @@ def variants(data: dict, sweeps: tuple[str, ...]) -> Iterator[tuple[str, str, di
 def reference_data(data: dict, sweep: str) -> dict:
     """What a sweep's variants converge against: the stack as written, or, where the option
     itself changes the limit (SSAO samples, shadow map size), its most accurate setting."""
-    if sweep == "ssao_samples":
-        return _set_effect(data, "ssao", "samples_per_frame", max(SSAO_SAMPLES))
-    if sweep == "shadow_map":
-        return _set_effect(data, "soft_shadows", "map_size", max(SHADOW_MAPS))
+    own = EFFECT_SWEEPS.get(sweep)
+    if own is not None and own.moves_limit:
+        return _swept(data, own, max(own.options))
     return data
 
 
@@ -218,7 +207,7 @@ def accuracy(
                     )
                 refs = {"converged": converged[key]}
                 if independent is not None and target is data:
-                    refs["supersampled" if stack == "antialiasing" else "thin_lens"] = independent
+                    refs[independent[0]] = independent[1]
                 if progress:
                     progress(f"{backend} {stack} {sweep} {option}")
                 for count, seconds, ref, values in measure(variant, backend, checkpoints, refs):

@@ -7,6 +7,7 @@ mfpipe's (besides mfpipe.conventions, the per-pixel formulas both backends imple
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -139,11 +140,24 @@ class Plan:
         """Passes that must run in frame i (all of them in frame 0)."""
         if i == 0:
             return frozenset(p.name for p in self.passes)
+        return self.rerun(())
+
+    def rerun(self, touched: Iterable[str], varying: Iterable[str] | None = None) -> frozenset[str]:
+        """Passes to run next: those touched, those with an input in varying (the plan's by
+        default), every pass that reads one of them, and accumulation (always).
+
+        The one dirty rule: frame i > 0 runs rerun(()); after a change, Renderer.invalidate
+        runs rerun(the changed passes, the old and the new plan's varying streams), since a
+        pass with varying inputs holds frame n-1's result, not frame 0's.
+        """
+        touched = set(touched)
+        varying = self.varying if varying is None else frozenset(varying)
         run: set[str] = set()
         for p in self.passes:  # passes are in dependency order
             if (
-                p.name == "accumulate"
-                or self.varying.intersection(p.inputs)
+                p.name in touched
+                or p.name == "accumulate"
+                or varying.intersection(p.inputs)
                 or run.intersection(p.reads)
             ):
                 run.add(p.name)

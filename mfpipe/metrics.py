@@ -92,16 +92,3 @@ def flip(reference: np.ndarray, test: np.ndarray) -> float:
     _, mean_error, _ = flip_evaluator.evaluate(ref, out, "LDR", inputsRGB=True, applyMagma=False)
     return float(mean_error)
 
-
-def all_metrics(reference: np.ndarray, test: np.ndarray) -> dict[str, float]:
-    """Every metric of test against reference (FLIP only where installed)."""
-    out = {
-        "rmse": rmse(reference, test),
-        "psnr": psnr(reference, test),
-        "mean_abs": mean_abs(reference, test),
-        "max_abs": max_abs(reference, test),
-        "ssim": ssim(reference, test),
-    }
-    if flip_available():
-        out["flip"] = flip(reference, test)
-    return out

@@ -7,22 +7,27 @@ pass it reads re-ran. Pure function of the pipeline and the prepared scene's bou
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import warnings
 
 import numpy as np
 
 from mfpipe import conventions as cv
+from mfpipe import effects
 from mfpipe.camera import camera_setup
 from mfpipe.contract import FrameSamples, Pass, Plan, PreparedScene
-from mfpipe.kernels import disc_kernel, spiral_kernel, square_kernel
-from mfpipe.schemas import SSAO, AntiAliasing, DepthOfField, Pipeline, SoftShadows
+from mfpipe.effects import Context, EffectRule
+from mfpipe.schemas import Pipeline
 
-PER_FRAME_INPUTS = ("ndc_offset", "coc", "light", "ssao")
-"""Names of the per-frame sample streams (see FrameSamples)."""
-
-STREAMS = {"aa": 0, "dof": 1, "light": 2}
-"""Independent shuffle streams per jittered effect, so equal seeds never correlate effects."""
+CHANGES: dict[str, tuple[str, ...]] = {
+    "camera": ("geometry",),
+    "light": ("shadow", "shade"),
+    **{rule.type: rule.reruns for rule in effects.RULES},
+    "accumulation": ("accumulate",),
+}
+"""What a change touches -> the passes that must re-run (and everything that reads them);
+"scene" (new geometry) re-opens the backend instead. Passes a plan lacks are ignored."""
 
 TYPICAL_DIFFERENCE = 0.1
 """A frame-to-frame difference (AA edge, penumbra, AO noise) the format must keep resolving."""
@@ -45,138 +50,21 @@ def resolvable_frames(fmt: str, rounding: str) -> int | None:
     return math.ceil(TYPICAL_DIFFERENCE / HALF_STEP[fmt] - 1e-9) - 1
 
 
-LIGHT_BLOCK = 1 << 16
-"""Light directions per batched look_at in _light_matrices."""
-
-
-def _light_matrices(direction: np.ndarray, scene: PreparedScene) -> np.ndarray:
-    """Orthographic light view-projection per direction, fitted to the scene's bounding sphere."""
-    centre = scene.bounds.mean(axis=0)
-    radius = max(0.5 * float(np.linalg.norm(scene.bounds[1] - scene.bounds[0])), 1e-6)
-    proj = cv.orthographic(radius, radius, 0.0, 2.0 * radius)
-    direction = np.asarray(direction, np.float64)
-    out = np.empty((len(direction), 4, 4))
-    for start in range(0, len(direction), LIGHT_BLOCK):  # blocks bound the temporaries
-        d = direction[start : start + LIGHT_BLOCK]
-        up = np.where(np.abs(d[:, 2:]) < 0.999, [0.0, 0.0, 1.0], [0.0, 1.0, 0.0])
-        out[start : start + len(d)] = proj @ cv.look_at(centre + d * radius, centre, up)
-    return out
-
-
-SHADOW_SLOPE = 0.75
-"""Texels of a horizontal receiver's own depth slope the shadow bias must cover (see below)."""
-SHADOW_ROUNDING = 2.0**-16
-"""Window-depth room for float32 rounding of the light transform (about 500 ulps at 0.5)."""
-MIN_RECEIVER_ELEVATION = 2.0
-"""Degrees; lights lower than this give a horizontal receiver under 3.5 % of their light."""
-
-
-def _shadow_bias(bias: float, light_dir: np.ndarray, map_size: int, radius: float) -> float:
-    """Shadow depth bias in window-depth units: the given one, or what keeps flat ground lit.
-
-    The light's map spans 2 * radius in depth and in width (window depth = distance / 2r). Its
-    up axis is world z, so a horizontal surface (the ground, roofs, flat cells) changes depth
-    along the map's y axis only, by cot(elevation) per unit, and a lookup lands up to half a
-    texel from the texel centre the map stored: the surface shadows itself (acne) unless the
-    bias exceeds cot(elevation) / (2 * map_size) in window units, whatever the scene's scale.
-    SHADOW_SLOPE = 0.75 texel keeps a margin for the lookup's rounding at texel borders.
-    """
-    given = bias / (2.0 * radius)
-    up = light_dir[:, 2]
-    lit = up > math.sin(math.radians(MIN_RECEIVER_ELEVATION))
-    if not np.any(lit):
-        return given
-    cot = float(np.max(np.hypot(light_dir[lit, 0], light_dir[lit, 1]) / up[lit]))
-    return max(given, SHADOW_SLOPE * cot / map_size + SHADOW_ROUNDING)
-
-
-def make_plan(pipeline: Pipeline, scene: PreparedScene, frames: int | None = None) -> Plan:
-    """Plan the passes and samples of a pipeline for a prepared scene (frames overrides n)."""
-    requested = pipeline.frames if frames is None else frames
-    if requested < 1:
-        raise ValueError(f"frames must be >= 1, got {requested}")
-    width, height = pipeline.output.size
-    aa = pipeline.effect("antialiasing")
-    dof = pipeline.effect("depth_of_field")
-    ssao = pipeline.effect("ssao")
-    shadows = pipeline.effect("soft_shadows")
-    light = pipeline.scene.light
-    notes: list[str] = list(scene.notes)
-
-    varying: set[str] = set()
-    if isinstance(aa, AntiAliasing):
-        varying.add("ndc_offset")
-    if isinstance(dof, DepthOfField) and dof.coc > 0.0:
-        varying.add("coc")
-    elif isinstance(dof, DepthOfField):
-        notes.append("depth_of_field has coc = 0: no lens offsets are planned")
-    if isinstance(shadows, SoftShadows) and light.angular_radius > 0.0:
-        varying.add("light")
-    if isinstance(ssao, SSAO):
-        varying.add("ssao")
-    n = requested if varying else 1
-    if requested > 1 and not varying:
-        message = f"nothing varies per frame: planning n = 1 instead of the {requested} asked for"
-        warnings.warn(message, stacklevel=2)
-        notes.append(message)
-    if n == 1:
-        varying.clear()
-    limit = resolvable_frames(pipeline.accumulation.format, pipeline.accumulation.rounding)
-    if limit is not None and n > limit:
-        message = (
-            f"{pipeline.accumulation.format} with {pipeline.accumulation.rounding} "
-            f"rounding stops resolving a {TYPICAL_DIFFERENCE} difference after about "
-            f"{limit} frames; frames beyond that add little (use rgba32f, or stochastic "
-            f"rounding for rgba8)"
-        )
-        warnings.warn(message, stacklevel=2)
-        notes.append(message)
-
-    zeros2 = np.zeros((n, 2))
-    ndc = zeros2
-    if "ndc_offset" in varying:
-        ndc = 2.0 * square_kernel(aa.kernel.type, n, aa.kernel.seed, aa.kernel.order, STREAMS["aa"])
-        ndc = ndc / np.array([width, height], np.float64)
-    coc = zeros2
-    if "coc" in varying:
-        lens = disc_kernel(dof.kernel.type, n, dof.kernel.seed, dof.kernel.order, STREAMS["dof"])
-        coc = dof.coc * lens
-
-    base = cv.normalize(light.direction)
-    light_dir = np.tile(base, (n, 1))
-    if "light" in varying:
-        kernel = shadows.kernel
-        disc = disc_kernel(kernel.type, n, kernel.seed, kernel.order, STREAMS["light"])
-        t1, t2 = cv.orthonormal_basis(base)
-        spread = math.tan(math.radians(light.angular_radius))
-        tilted = base + spread * (disc[:, :1] * t1 + disc[:, 1:] * t2)
-        light_dir = tilted / np.linalg.norm(tilted, axis=1, keepdims=True)
-
-    ssao_samples = np.zeros((n, 0, 2))
-    if isinstance(ssao, SSAO):
-        ssao_samples = spiral_kernel(ssao.samples_per_frame, ssao.spiral_turns, n)
-        if ssao.kernel.order == "sequential":  # frame i gets s(i*m + j) instead of s(j*n + i)
-            flat = ssao_samples.transpose(1, 0, 2).reshape(-1, 2)
-            ssao_samples = flat.reshape(n, ssao.samples_per_frame, 2)
-        if ssao.kernel.seed:
-            ssao_samples[..., 0] += np.random.default_rng(ssao.kernel.seed).uniform(0, 2 * np.pi)
-
-    has_shadows = isinstance(shadows, SoftShadows)
-    light_view_proj = (
-        _light_matrices(light_dir, scene) if has_shadows else np.tile(np.eye(4), (n, 1, 1))
+def _still_samples(n: int, light_direction: tuple[float, float, float]) -> FrameSamples:
+    """The samples of n unjittered frames: no offsets, the light as given, no SSAO samples."""
+    zeros = np.zeros((n, 2))
+    return FrameSamples(
+        ndc_offset=zeros,
+        coc=zeros,
+        light_dir=np.tile(cv.normalize(light_direction), (n, 1)),
+        light_view_proj=np.tile(np.eye(4), (n, 1, 1)),
+        ssao=np.zeros((n, 0, 2)),
     )
 
-    passes: list[Pass] = []
-    if has_shadows:
-        passes.append(
-            Pass(
-                "shadow",
-                ("light",),
-                (),
-                ("shadow_map",),
-                "depth from the light of this frame (orthographic)",
-            )
-        )
+
+def _passes(rules: list[EffectRule], fmt: str) -> tuple[Pass, ...]:
+    """The effects' passes around the core ones (geometry, shade, accumulate), in run order."""
+    passes = [p for rule in rules for p in rule.passes_before]
     passes.append(
         Pass(
             "geometry",
@@ -186,53 +74,82 @@ def make_plan(pipeline: Pipeline, scene: PreparedScene, frames: int | None = Non
             "rasterize with the frame's NDC and lens offsets into the G-buffer",
         )
     )
-    if isinstance(ssao, SSAO):
-        passes.append(
-            Pass(
-                "ssao",
-                ("ssao",),
-                ("geometry",),
-                ("ao",),
-                "ambient obscurance with the frame's spiral slice",
-            )
-        )
-    shade_reads = tuple(p.name for p in passes)
+    passes += [p for rule in rules for p in rule.passes_after]
     passes.append(
         Pass(
             "shade",
             ("light",),
-            shade_reads,
+            tuple(p.name for p in passes),
             ("frame",),
             "albedo * (ambient * ao + intensity * max(n.l, 0) * shadow)",
         )
     )
+    compensated = " (compensated)" if fmt == "rgba32f" else ""
     passes.append(
         Pass(
             "accumulate",
             (),
             ("shade",),
             ("accumulated",),
-            f"acc += (frame - acc) / (i + 1) in {pipeline.accumulation.format}"
-            + (" (compensated)" if pipeline.accumulation.format == "rgba32f" else ""),
+            f"acc += (frame - acc) / (i + 1) in {fmt}{compensated}",
         )
     )
+    return tuple(passes)
 
-    radius = max(0.5 * float(np.linalg.norm(scene.bounds[1] - scene.bounds[0])), 1e-6)
-    shadow_bias = 0.0
-    if has_shadows:
-        shadow_bias = _shadow_bias(shadows.bias, light_dir, shadows.map_size, radius)
-        if shadow_bias > shadows.bias / (2.0 * radius):
-            notes.append(
-                f"soft_shadows bias {shadows.bias:g} is raised to {shadow_bias * 2 * radius:.3g} "
-                f"world units: with {shadows.map_size} texels over this scene, lower would let "
-                "flat ground shadow itself (acne)"
-            )
+
+def _frame_count(pipeline: Pipeline, varying: set[str], notes: list[str]) -> int:
+    """n: the frames asked for, or 1 when nothing varies (with a warning); warns when the
+    accumulation format stops resolving frames before n."""
+    requested = pipeline.frames
+    n = requested if varying else 1
+    if requested > 1 and not varying:
+        message = f"nothing varies per frame: planning n = 1 instead of the {requested} asked for"
+        warnings.warn(message, stacklevel=3)
+        notes.append(message)
+    acc = pipeline.accumulation
+    limit = resolvable_frames(acc.format, acc.rounding)
+    if limit is not None and n > limit:
+        message = (
+            f"{acc.format} with {acc.rounding} rounding stops resolving a "
+            f"{TYPICAL_DIFFERENCE} difference after about {limit} frames; frames beyond that "
+            f"add little (use rgba32f, or stochastic rounding for rgba8)"
+        )
+        warnings.warn(message, stacklevel=3)
+        notes.append(message)
+    return n
+
+
+def make_plan(pipeline: Pipeline, scene: PreparedScene) -> Plan:
+    """Plan the passes, samples and uniforms of a pipeline for a prepared scene.
+
+    Each enabled effect's rule (mfpipe.effects) says what it varies, then gives its samples,
+    passes and uniforms; the core adds geometry, shading and accumulation and picks n.
+    """
+    active = effects.enabled(pipeline)
+    notes: list[str] = list(scene.notes)
+    varying: set[str] = set()
+    for rule, effect in active:
+        streams = rule.varying(effect, pipeline)
+        varying |= streams
+        if not streams and rule.still_note:
+            notes.append(rule.still_note)
+    n = _frame_count(pipeline, varying, notes)
+    ctx = Context(pipeline, scene, n, frozenset(varying) if n > 1 else frozenset())
+    light = pipeline.scene.light
+    samples = _still_samples(n, light.direction)
+    for rule, effect in active:
+        samples = dataclasses.replace(samples, **rule.samples(effect, ctx, samples))
+    uniforms: dict[str, object] = {}
+    for rule, effect in active:
+        contributed = rule.uniforms(effect, ctx, samples)
+        uniforms.update(contributed.fields)
+        notes.extend(contributed.notes)
     return Plan(
-        size=(width, height),
+        size=pipeline.output.size,
         frames=n,
-        passes=tuple(passes),
-        varying=frozenset(varying),
-        samples=FrameSamples(ndc, coc, light_dir, light_view_proj, ssao_samples),
+        passes=_passes([rule for rule, _ in active], pipeline.accumulation.format),
+        varying=ctx.varying,
+        samples=samples,
         camera=camera_setup(pipeline, scene),
         accumulation_format=pipeline.accumulation.format,
         rounding=pipeline.accumulation.rounding,
@@ -240,10 +157,6 @@ def make_plan(pipeline: Pipeline, scene: PreparedScene, frames: int | None = Non
         light_intensity=light.intensity,
         light_ambient=light.ambient,
         background=scene.background,
-        shadow_map_size=shadows.map_size if has_shadows else 0,
-        shadow_bias=shadow_bias,
-        ssao_radius=ssao.radius if isinstance(ssao, SSAO) else 0.0,
-        ssao_bias=ssao.bias if isinstance(ssao, SSAO) else 0.0,
-        ssao_intensity=ssao.intensity if isinstance(ssao, SSAO) else 0.0,
         notes=tuple(notes),
+        **uniforms,
     )

@@ -1,11 +1,12 @@
 """Reference images to measure accuracy against, cached on disk by content hash.
 
 * converged: the same pipeline with many frames (default 1024) in rgba32f;
-* supersampled (anti-aliasing alone): the unjittered frame at k x k the resolution, box-filtered
-  down, which is the exact pixel-area coverage jittered accumulation converges to;
-* thin_lens (depth of field alone): the camera itself moved over the lens disc with the focal
-  plane held fixed, built as a per-frame camera matrix on the CPU (a different code path from the
-  vertex-stage coc offset it checks).
+* independent ones, for an effect alone, named by its rule's `reference` (mfpipe.effects):
+  supersampled (the anti-aliasing rule's): the unjittered frame at k x k the resolution,
+  box-filtered down, which is the exact pixel-area coverage jittered accumulation converges to;
+  thin_lens (the depth-of-field rule's): the camera itself moved over the lens disc with the
+  focal plane held fixed, built as a per-frame camera matrix on the CPU (a different code path
+  from the vertex-stage coc offset it checks).
 """
 
 from __future__ import annotations
@@ -16,13 +17,15 @@ import json
 import os
 import warnings
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
+from mfpipe import effects
 from mfpipe.imageio import read_image, write_image
 from mfpipe.kernels import disc_kernel
 from mfpipe.scheduler import Renderer
-from mfpipe.schemas import DepthOfField, Pipeline
+from mfpipe.schemas import Pipeline
 
 REFERENCE_FRAMES = 1024
 SUPERSAMPLING = 8
@@ -70,6 +73,14 @@ def _without(pipeline: Pipeline, kind: str) -> dict:
     return data
 
 
+def _alone(pipeline: Pipeline, reference: str) -> Any:
+    """The one effect that varies per frame, if its rule's independent reference is this one."""
+    varying = effects.varying(pipeline)
+    if len(varying) != 1 or varying[0][0].reference != reference:
+        raise ValueError(f"the {reference} reference is for its effect alone")
+    return varying[0][1]
+
+
 def _render(data: dict | Pipeline, backend: str) -> np.ndarray:
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # n = 1 plans and format notes are expected here
@@ -96,10 +107,9 @@ def supersampled(
     pipeline: Pipeline, backend: str, factor: int = SUPERSAMPLING, use_cache: bool = True
 ) -> np.ndarray:
     """The pipeline without anti-aliasing at factor x the size, box-downsampled."""
-    if set(_varying_effects(pipeline)) != {"antialiasing"}:
-        raise ValueError("the supersampled reference is for anti-aliasing alone")
+    effect = _alone(pipeline, "supersampled")
     width, height = pipeline.output.size
-    data = _without(pipeline, "antialiasing")
+    data = _without(pipeline, effect.type)
     data["output"]["size"] = [width * factor, height * factor]
     data["frames"] = 1
 
@@ -127,10 +137,8 @@ def thin_lens(
     pipeline: Pipeline, backend: str, samples: int = REFERENCE_FRAMES, use_cache: bool = True
 ) -> np.ndarray:
     """Depth of field by moving the camera over the lens disc (golden-angle lens samples)."""
-    dof = pipeline.effect("depth_of_field")
-    if not isinstance(dof, DepthOfField) or set(_varying_effects(pipeline)) != {"depth_of_field"}:
-        raise ValueError("the thin-lens reference is for depth of field alone")
-    data = _without(pipeline, "depth_of_field")
+    dof = _alone(pipeline, "thin_lens")
+    data = _without(pipeline, dof.type)
     data["frames"] = 1
     data["accumulation"] = {"format": "rgba32f", "rounding": "nearest", "seed": 0}
 
@@ -157,25 +165,16 @@ def thin_lens(
     return _cached(_key("thin_lens", pipeline, backend, samples=samples), make, use_cache)
 
 
-def _varying_effects(pipeline: Pipeline) -> list[str]:
-    """Types of the enabled effects that vary per frame."""
-    out = []
-    for effect in pipeline.effects:
-        if not effect.enabled:
-            continue
-        if effect.type == "depth_of_field" and effect.coc == 0:
-            continue
-        if effect.type == "soft_shadows" and pipeline.scene.light.angular_radius == 0:
-            continue
-        out.append(effect.type)
-    return out
+INDEPENDENT = {"supersampled": supersampled, "thin_lens": thin_lens}
+"""The independent references, by the name an effect rule gives as its `reference`."""
 
 
-def independent(pipeline: Pipeline, backend: str, use_cache: bool = True) -> np.ndarray | None:
-    """The independent reference of a single-effect pipeline, where one exists."""
-    effects = _varying_effects(pipeline)
-    if effects == ["antialiasing"]:
-        return supersampled(pipeline, backend, use_cache=use_cache)
-    if effects == ["depth_of_field"]:
-        return thin_lens(pipeline, backend, use_cache=use_cache)
-    return None
+def independent(
+    pipeline: Pipeline, backend: str, use_cache: bool = True
+) -> tuple[str, np.ndarray] | None:
+    """(name, image) of the independent reference of a single-effect pipeline, where one exists."""
+    varying = effects.varying(pipeline)
+    if len(varying) != 1 or varying[0][0].reference is None:
+        return None
+    name = varying[0][0].reference
+    return name, INDEPENDENT[name](pipeline, backend, use_cache=use_cache)

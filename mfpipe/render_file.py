@@ -25,8 +25,6 @@ from mfpipe.imageio import check_output, write_image
 from mfpipe.scheduler import Renderer, with_overrides
 from mfpipe.schemas import Pipeline
 
-INTERRUPTED_EXIT = 128 + signal.SIGINT
-"""Exit code after SIGINT (130); after SIGTERM it is 143."""
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
 PROGRESS_EVERY = 1.0
 """Seconds between progress lines when stderr is not a terminal."""

@@ -16,20 +16,9 @@ import numpy as np
 from mfpipe.backends import Backend, create
 from mfpipe.contract import Plan, PreparedScene
 from mfpipe.loader import load, validate
-from mfpipe.plan import make_plan
+from mfpipe.plan import CHANGES, make_plan
 from mfpipe.prepare import prepare_scene
 from mfpipe.schemas import Pipeline
-
-PASS_DEPENDS_ON = {
-    "camera": ("geometry",),
-    "light": ("shadow", "shade"),
-    "antialiasing": ("geometry",),
-    "depth_of_field": ("geometry",),
-    "ssao": ("ssao",),
-    "soft_shadows": ("shadow",),
-    "accumulation": ("accumulate",),
-}
-"""What a change touches -> the passes that must re-run (and everything that reads them)."""
 
 
 def with_overrides(
@@ -152,10 +141,10 @@ class Renderer:
         what = set(what)
         if pipeline is not None:
             self.pipeline = with_overrides(load(pipeline), *self.overrides)
-        unknown = what - set(PASS_DEPENDS_ON) - {"scene"}
+        unknown = what - set(CHANGES) - {"scene"}
         if unknown:
             raise ValueError(
-                f"unknown change(s) {sorted(unknown)}; known: scene, " + ", ".join(PASS_DEPENDS_ON)
+                f"unknown change(s) {sorted(unknown)}; known: scene, " + ", ".join(CHANGES)
             )
         old = self.plan
         if "scene" in what:
@@ -169,19 +158,8 @@ class Renderer:
             self._pending = None
             return
         self.backend.update(self.plan)
-        touched = {p for change in what for p in PASS_DEPENDS_ON[change]}
-        run: set[str] = set()
-        for p in self.plan.passes:
-            # a pass with varying inputs holds frame n-1's result, not frame 0's: re-run it too
-            if (
-                p.name in touched
-                or old.varying.intersection(p.inputs)
-                or self.plan.varying.intersection(p.inputs)
-                or run.intersection(p.reads)
-                or p.name == "accumulate"
-            ):
-                run.add(p.name)
-        self._pending = frozenset(run)
+        touched = {p for change in what for p in CHANGES[change]}
+        self._pending = self.plan.rerun(touched, old.varying | self.plan.varying)
 
     def close(self) -> None:
         """Release the backend's resources."""

@@ -182,7 +182,7 @@ def reference_look_at(eye: np.ndarray, target: np.ndarray, up: np.ndarray) -> np
 
 
 def test_light_matrices_equal_the_per_direction_look_at_product_bit_for_bit() -> None:
-    """_light_matrices (batched) is, matrix by matrix, proj @ look_at of that one direction.
+    """light_matrices (batched) is, matrix by matrix, proj @ look_at of that one direction.
 
     Random unit directions, near-vertical ones (|d_z| >= 0.999, where the up vector switches
     from z to y) and the boundary itself; compared with the one-camera look_at as first written
@@ -190,7 +190,7 @@ def test_light_matrices_equal_the_per_direction_look_at_product_bit_for_bit() ->
     rendered images that must not change.
     """
     from mfpipe import conventions as cv
-    from mfpipe.plan import _light_matrices
+    from mfpipe.effects.soft_shadows import light_matrices
 
     rng = np.random.default_rng(12)
     spread = rng.normal(size=(1000, 3))
@@ -206,7 +206,7 @@ def test_light_matrices_equal_the_per_direction_look_at_product_bit_for_bit() ->
     centre = scene.bounds.mean(axis=0)
     radius = max(0.5 * float(np.linalg.norm(scene.bounds[1] - scene.bounds[0])), 1e-6)
     proj = cv.orthographic(radius, radius, 0.0, 2.0 * radius)
-    got = _light_matrices(directions, scene)
+    got = light_matrices(directions, scene)
     assert got.shape == (len(directions), 4, 4)
     for d, matrix in zip(directions, got, strict=True):
         up = np.array([0.0, 0.0, 1.0]) if abs(d[2]) < 0.999 else np.array([0.0, 1.0, 0.0])

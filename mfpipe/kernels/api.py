@@ -2,7 +2,7 @@
 
 from collections.abc import Callable
 from functools import lru_cache
-from typing import Literal, get_args
+from typing import get_args
 
 import numpy as np
 
@@ -14,9 +14,10 @@ from mfpipe.kernels.ordering import KernelOrder, order_points
 from mfpipe.kernels.poisson import poisson_disc, poisson_square
 from mfpipe.kernels.uniform import uniform_disc, uniform_square
 from mfpipe.kernels.validation import check_count, check_seed
+from mfpipe.schemas.kernel import KernelType
 
-KernelType = Literal["poisson", "halton", "golden_angle", "grid", "uniform"]
 KINDS: tuple[str, ...] = get_args(KernelType)
+"""The kernel names, as the pipeline schema defines them (each has a square and a disc form)."""
 
 Generator = Callable[[int, int], np.ndarray]
 

@@ -9,6 +9,7 @@ from pydantic import Field
 from mfpipe.schemas.common import Strict
 
 KernelType = Literal["poisson", "halton", "golden_angle", "grid", "uniform"]
+"""The sampling kernels, defined once: mfpipe.kernels makes each, the accuracy study sweeps all."""
 KernelOrder = Literal["shuffled", "centre_first", "generated"]
 
 

@@ -1,0 +1,34 @@
+"""Anti-aliasing: a sub-pixel offset of the projection per frame (converges to pixel-area coverage).
+
+The offset o_i in [-0.5, 0.5]^2 pixels becomes ndc_offset = 2 * o_i / (W, H), applied in the
+vertex stage as ndc.xy += ndc_offset * ndc.w (the geometry pass).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from mfpipe.contract import FrameSamples
+from mfpipe.effects.base import KERNEL_SWEEP, Context, EffectRule
+from mfpipe.kernels import square_kernel
+from mfpipe.schemas import AntiAliasing
+
+STREAM = 0
+"""Its shuffle stream: equal kernels and seeds of different effects never correlate."""
+
+
+class AntiAliasingRule(EffectRule):
+    schema = AntiAliasing
+    streams = ("ndc_offset",)
+    reruns = ("geometry",)
+    sweeps = (KERNEL_SWEEP,)
+    reference = "supersampled"
+
+    def samples(
+        self, effect: AntiAliasing, ctx: Context, samples: FrameSamples
+    ) -> dict[str, np.ndarray]:
+        if "ndc_offset" not in ctx.varying:
+            return {}
+        k = effect.kernel
+        offsets = 2.0 * square_kernel(k.type, ctx.frames, k.seed, k.order, STREAM)
+        return {"ndc_offset": offsets / np.array(ctx.pipeline.output.size, np.float64)}

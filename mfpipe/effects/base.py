@@ -1,0 +1,116 @@
+"""What a rule for one effect holds, and the planning context it is given.
+
+A rule is everything mfpipe knows about one effect type: its schema, the per-frame sample
+streams it varies (and when), the samples themselves, the passes it adds, what a change of it
+re-runs, the per-pass uniforms it puts into the Plan, the options the accuracy study sweeps and
+its independent reference. The planner (mfpipe.plan), the change -> pass map (plan.CHANGES,
+read by scheduler.Renderer.invalidate), the references and the accuracy study read rules;
+nothing else names an effect.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, ClassVar
+
+import numpy as np
+
+from mfpipe.contract import FrameSamples, Pass, PreparedScene
+from mfpipe.kernels import KINDS
+from mfpipe.schemas import Pipeline
+
+
+@dataclass(frozen=True)
+class Context:
+    """What a rule may read while planning: the pipeline, the scene, n and what varies."""
+
+    pipeline: Pipeline
+    scene: PreparedScene
+    frames: int
+    """The planned n (1 when nothing varies)."""
+    varying: frozenset[str]
+    """The streams that vary per frame in this plan (empty when n = 1)."""
+
+    @property
+    def scene_radius(self) -> float:
+        """Half the diagonal of everything drawn (the light's map is fitted to this sphere)."""
+        bounds = self.scene.bounds
+        return max(0.5 * float(np.linalg.norm(bounds[1] - bounds[0])), 1e-6)
+
+
+@dataclass(frozen=True)
+class Uniforms:
+    """What a rule puts into the Plan besides samples: Plan fields and notes."""
+
+    fields: dict[str, Any] = field(default_factory=dict)
+    notes: tuple[str, ...] = ()
+
+
+@dataclass(frozen=True)
+class Sweep:
+    """An option of an effect that trades accuracy for time (swept by `mfpipe accuracy`).
+
+    Effects sharing a sweep name are swept together (the kernel of every jittered effect).
+    """
+
+    name: str
+    options: tuple
+    path: tuple[str, ...]
+    """The effect's field to set, e.g. ("kernel", "type")."""
+    label: str = "{}"
+    """How an option is written in the report."""
+    moves_limit: bool = False
+    """True when the option changes what the multi-frame converges to (SSAO samples, shadow
+    map size): the reference is then the most accurate (largest) option, not the stack."""
+
+    def apply(self, effect: dict, option: object) -> dict:
+        """The effect (as data) with this option set."""
+        return _set(effect, self.path, option)
+
+
+def _set(data: dict, path: tuple[str, ...], value: object) -> dict:
+    head, *rest = path
+    return {**data, head: _set(data[head], tuple(rest), value) if rest else value}
+
+
+KERNEL_SWEEP = Sweep("kernel", KINDS, ("kernel", "type"))
+"""Every jittered effect's kernel type (the kernel vocabulary of mfpipe.schemas.kernel)."""
+
+
+class EffectRule:
+    """One effect type's rule. Subclasses set the class attributes and override what differs."""
+
+    schema: ClassVar[type]
+    """The pydantic model of the effect (its `type` literal names the rule)."""
+    streams: ClassVar[tuple[str, ...]] = ()
+    """The FrameSamples streams it can vary per frame (ndc_offset, coc, light, ssao)."""
+    still_note: ClassVar[str | None] = None
+    """The plan's note when the effect is enabled but varies nothing."""
+    passes_before: ClassVar[tuple[Pass, ...]] = ()
+    """Passes it adds before the geometry pass (they read no G-buffer, e.g. a shadow map)."""
+    passes_after: ClassVar[tuple[Pass, ...]] = ()
+    """Passes it adds after the geometry pass (screen-space passes reading the G-buffer)."""
+    reruns: ClassVar[tuple[str, ...]] = ()
+    """Passes a change of its settings re-runs (and with them every pass that reads them)."""
+    sweeps: ClassVar[tuple[Sweep, ...]] = ()
+    """Options the accuracy study sweeps for it."""
+    reference: ClassVar[str | None] = None
+    """Name of its independent reference in mfpipe.references (for the effect alone)."""
+
+    @property
+    def type(self) -> str:
+        """The schema's effect type string."""
+        return self.schema.model_fields["type"].default
+
+    def varying(self, effect: Any, pipeline: Pipeline) -> frozenset[str]:
+        """The streams this enabled effect varies per frame (all of its streams by default)."""
+        return frozenset(self.streams)
+
+    def samples(self, effect: Any, ctx: Context, samples: FrameSamples) -> dict[str, np.ndarray]:
+        """FrameSamples fields (float64, n first) that replace those planned so far (unjittered,
+        then each earlier rule's)."""
+        return {}
+
+    def uniforms(self, effect: Any, ctx: Context, samples: FrameSamples) -> Uniforms:
+        """The Plan fields (per-pass uniforms) and notes it contributes."""
+        return Uniforms()

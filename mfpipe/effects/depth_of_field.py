@@ -1,0 +1,37 @@
+"""Depth of field: a view-space lens offset per frame, p.xy += coc_i * (p.z + focal_distance).
+
+That is a camera moved on a lens disc of radius |coc| * focal_distance with the focal plane held
+fixed (a thin lens); the geometry pass applies it. coc = 0 plans no lens offsets.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from mfpipe.contract import FrameSamples
+from mfpipe.effects.base import KERNEL_SWEEP, Context, EffectRule
+from mfpipe.kernels import disc_kernel
+from mfpipe.schemas import DepthOfField, Pipeline
+
+STREAM = 1
+"""Its shuffle stream: equal kernels and seeds of different effects never correlate."""
+
+
+class DepthOfFieldRule(EffectRule):
+    schema = DepthOfField
+    streams = ("coc",)
+    still_note = "depth_of_field has coc = 0: no lens offsets are planned"
+    reruns = ("geometry",)
+    sweeps = (KERNEL_SWEEP,)
+    reference = "thin_lens"
+
+    def varying(self, effect: DepthOfField, pipeline: Pipeline) -> frozenset[str]:
+        return frozenset(self.streams) if effect.coc > 0.0 else frozenset()
+
+    def samples(
+        self, effect: DepthOfField, ctx: Context, samples: FrameSamples
+    ) -> dict[str, np.ndarray]:
+        if "coc" not in ctx.varying:
+            return {}
+        k = effect.kernel
+        return {"coc": effect.coc * disc_kernel(k.type, ctx.frames, k.seed, k.order, STREAM)}
