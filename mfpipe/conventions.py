@@ -128,6 +128,12 @@ def orthonormal_basis(axis: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return t1, np.cross(axis, t1)
 
 
+def noise_base(frame: int, seed: int) -> int:
+    """The per-frame part of the noise hash, ``(frame * 26699 + seed * 104729) mod 2^32``: the
+    one value of noise_u32 that does not depend on the pixel (a uniform of the backends)."""
+    return (frame * 26699 + seed * 104729) % (1 << 32)
+
+
 def noise_u32(x: np.ndarray, y: np.ndarray, frame: int, seed: int) -> np.ndarray:
     """Integer hash of (pixel, frame, seed) shared by both backends (uint32 wrap-around).
 
@@ -138,8 +144,7 @@ def noise_u32(x: np.ndarray, y: np.ndarray, frame: int, seed: int) -> np.ndarray
         h = (
             np.asarray(x, np.uint32) * np.uint32(1973)
             + np.asarray(y, np.uint32) * np.uint32(9277)
-            + np.uint32(frame * 26699 % (1 << 32))
-            + np.uint32(seed * 104729 % (1 << 32))
+            + np.uint32(noise_base(frame, seed))
         )
         h = (h ^ np.uint32(61)) ^ (h >> np.uint32(16))
         h = h * np.uint32(9)
@@ -160,6 +165,35 @@ def ssao_rotation(x: np.ndarray, y: np.ndarray) -> np.ndarray:
         xu, yu = np.asarray(x, np.uint32), np.asarray(y, np.uint32)
         h = ((np.uint32(3) * xu) ^ (yu + xu * yu)) * np.uint32(10)
     return (h % np.uint32(360)).astype(np.float32) * np.float32(np.pi / 180.0)
+
+
+SSAO_DEGREES = np.arange(360, dtype=np.float32) * np.float32(np.pi / 180.0)
+"""The 360 values of ssao_rotation, in radians (float32)."""
+
+
+def ssao_directions(samples: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """cos and sin of angle_j + k degrees for every sample j and degree k, (m, 360) float32,
+    computed as ssao_reference computes them: the per-frame tables of the backends (the
+    rotation takes only 360 values)."""
+    phi = samples[:, :1].astype(np.float32) + SSAO_DEGREES[None, :]
+    return np.cos(phi), np.sin(phi)
+
+
+def ssao_uniforms(
+    view: np.ndarray, proj_scale: float, radius: float, bias: float, intensity: float
+) -> dict[str, object]:
+    """The per-frame SSAO values of the backends, float32 numbers as Python floats: view_z
+    (row 2 of the view matrix: d = -(view_z . [C, 1])), radius_scale (radius * proj_scale:
+    r_px = radius_scale / d), radius2, epsilon2 (SSAO_EPSILON * radius^2), bias, intensity."""
+    f32 = np.float32
+    return {
+        "view_z": tuple(f32(view[2]).tolist()),
+        "radius_scale": float(f32(radius * proj_scale)),
+        "radius2": float(f32(radius * radius)),
+        "epsilon2": float(f32(SSAO_EPSILON * radius * radius)),
+        "bias": float(f32(bias)),
+        "intensity": float(f32(intensity)),
+    }
 
 
 def ssao_reference(

@@ -77,7 +77,7 @@ def test_only_the_planned_passes_get_resources() -> None:
     scene, plan = _scene_and_plan([])
     with moderngl_backend.ModernGLBackend() as backend:
         backend.open(scene, plan)
-        assert backend.shadow is None and backend.ssao is None
+        assert backend.passes.get("shadow") is None and backend.passes.get("ssao") is None
         assert np.array_equal(backend.read("ao"), np.ones((12, 16), np.float32))
         with pytest.raises(ValueError, match="no shadow pass"):
             backend.read("shadow_map")
@@ -93,7 +93,7 @@ def test_depth_targets_are_float32() -> None:
     value = ctypes.c_int()
     with moderngl_backend.ModernGLBackend() as backend:
         backend.open(scene, plan)
-        for texture in (backend.geometry.depth, backend.shadow.map):
+        for texture in (backend.passes["geometry"].depth, backend.passes["shadow"].map):
             gl.glBindTexture(0x0DE1, texture.glo)
             gl.glGetTexLevelParameteriv(0x0DE1, 0, 0x1003, ctypes.byref(value))
             assert value.value == 0x8CAC  # GL_TEXTURE_INTERNAL_FORMAT == GL_DEPTH_COMPONENT32F

@@ -4,10 +4,14 @@ rgba32f targets have a second rgba32f attachment, the compensated sum's rounding
 
 from __future__ import annotations
 
-import moderngl
+from collections.abc import Mapping
+from typing import Any, ClassVar
 
-from mfpipe.backends.moderngl.context import Resources
-from mfpipe.backends.moderngl.shade import ShadePass
+import moderngl
+import numpy as np
+
+from mfpipe.backends.moderngl.context import read_texture
+from mfpipe.contract import Plan, PreparedScene
 
 FORMATS = {"rgba8": ("f1", 8), "rgba16f": ("f2", 16), "rgba32f": ("f4", 32)}
 """Accumulation format -> (moderngl dtype, the shader's FORMAT)."""
@@ -16,13 +20,15 @@ FORMATS = {"rgba8": ("f1", 8), "rgba16f": ("f2", 16), "rgba32f": ("f4", 32)}
 class AccumulatePass:
     """Reads the previous target and the IF, writes the other target, then swaps (no blending)."""
 
-    def __init__(
-        self, res: Resources, shade: ShadePass, size: tuple[int, int], fmt: str, rounding: str
-    ) -> None:
+    readable: ClassVar[frozenset[str]] = frozenset({"accumulated"})
+
+    def __init__(self, session: Any, scene: PreparedScene, plan: Plan,
+                 passes: Mapping[str, Any]) -> None:
+        res, size, fmt = session.res, plan.size, plan.accumulation_format
         self.ctx = res.ctx
-        self.shade = shade
+        self.shade = passes["shade"]
         dtype, bits = FORMATS[fmt]
-        self.stochastic = rounding == "stochastic"
+        self.stochastic = plan.rounding == "stochastic"
         defines = {"FORMAT": bits, "STOCHASTIC": int(self.stochastic)}
         self.program = res.program("fullscreen.vert.glsl", "accumulate.frag.glsl", defines)
         self.program["frame_map"] = 0
@@ -45,12 +51,13 @@ class AccumulatePass:
         """The target holding the multi-frame so far."""
         return self.targets[self.current]
 
-    def run(self, weight: float, frame: int, seed: int) -> None:
-        """Blend the IF of frame index `frame` into the multi-frame with the given weight."""
+    def accumulate(self, weight: float, noise_base: int) -> None:
+        """Blend the last IF into the multi-frame with the given weight (stochastic rounding
+        hashes with noise_base, conventions.noise_base of the frame)."""
         program = self.program
         program["weight"].value = weight
         if self.stochastic:
-            program["noise_base"].value = (frame * 26699 + seed * 104729) % (1 << 32)
+            program["noise_base"].value = noise_base
         self.shade.frame.use(0)
         self.result.use(1)
         if self.compensated:
@@ -59,3 +66,7 @@ class AccumulatePass:
         self.framebuffers[self.current].use()
         self.ctx.enable_only(moderngl.NOTHING)
         self.vao.render(moderngl.TRIANGLES, vertices=3)
+
+    def read(self, what: str) -> np.ndarray:
+        """The multi-frame (H, W, 4) as float32, top row first."""
+        return read_texture(self.result)

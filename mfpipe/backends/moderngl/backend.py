@@ -3,13 +3,13 @@
 from __future__ import annotations
 
 import os
-from typing import ClassVar, get_args
+from dataclasses import dataclass
+from typing import ClassVar
 
 import moderngl
-import numpy as np
 
-from mfpipe.backends.base import Backend, Readable
-from mfpipe.backends.memory import check_memory, host_memory
+from mfpipe.backends.base import PassFactory, PassTableBackend
+from mfpipe.backends.memory import host_memory
 from mfpipe.backends.moderngl import internals
 from mfpipe.backends.moderngl.accumulate import AccumulatePass
 from mfpipe.backends.moderngl.context import (
@@ -26,18 +26,6 @@ from mfpipe.backends.moderngl.shade import ShadePass
 from mfpipe.backends.moderngl.shadow import ShadowPass
 from mfpipe.backends.moderngl.ssao import SSAOPass
 from mfpipe.contract import Frame, Plan, PreparedScene
-from mfpipe.errors import BackendUnavailable
-
-_DTYPES = {"f1": np.uint8, "f2": np.float16, "f4": np.float32}
-
-
-def _image(texture: moderngl.Texture) -> np.ndarray:
-    """A texture as float32 (H, W, C), top row first (window row 0 is the bottom)."""
-    width, height = texture.size
-    data = np.frombuffer(texture.read(), _DTYPES[texture.dtype])
-    image = data.reshape(height, width, texture.components)[::-1].astype(np.float32)
-    return image / np.float32(255.0) if texture.dtype == "f1" else image
-
 
 _TARGET_BYTES = {"rgba32f": 16, "rgba16f": 8, "rgba8": 4}
 """Bytes per pixel of one accumulation target."""
@@ -56,7 +44,16 @@ def memory_need(scene: PreparedScene, plan: Plan) -> int:
     return width * height * per_pixel + shadow + scene.triangle_count * 3 * 12
 
 
-class ModernGLBackend(Backend):
+@dataclass
+class Session:
+    """The GL objects of one open(): every one made through res; the vertices once uploaded."""
+
+    res: Resources
+    limits: Limits
+    vertices: moderngl.Buffer | None = None
+
+
+class ModernGLBackend(PassTableBackend):
     """Rasterizes with OpenGL through moderngl on the process's shared EGL context; open()
     makes the GL objects of a plan, close() releases them all."""
 
@@ -64,18 +61,15 @@ class ModernGLBackend(Backend):
     capabilities: ClassVar[frozenset[str]] = frozenset(
         {"rgba8", "rgba16f", "rgba32f", "stochastic"}
     )
+    pass_table: ClassVar[dict[str, PassFactory]] = {
+        "shadow": ShadowPass, "geometry": GeometryPass, "ssao": SSAOPass, "shade": ShadePass,
+        "accumulate": AccumulatePass,
+    }
 
     def __init__(self, device: str | None = None) -> None:
         super().__init__(device)
         self.debug = bool(os.environ.get("MFPIPE_GL_DEBUG"))
         """When True, render() checks the context for GL errors (a sync point on some drivers)."""
-        self.resources: Resources | None = None
-        self.geometry: GeometryPass | None = None
-        self.shadow: ShadowPass | None = None
-        self.ssao: SSAOPass | None = None
-        self.shade: ShadePass | None = None
-        self.accumulation: AccumulatePass | None = None
-        self._frame = 0
 
     @classmethod
     def unavailable_reason(cls, device: str | None = None) -> str | None:
@@ -92,113 +86,52 @@ class ModernGLBackend(Backend):
         """The OpenGL renderer and version of the EGL context (e.g. llvmpipe, software GL)."""
         return renderer() if unavailable_reason(device) is None else ""
 
-    def open(self, scene: PreparedScene, plan: Plan) -> None:
-        """Check the GL limits, upload the triangles once, compile and allocate only the passes."""
-        reason = unavailable_reason(self.device)
-        if reason is not None:
-            raise BackendUnavailable(f"moderngl: {reason}")
-        self.close()
-        self.plan = plan
-        # One EGL context per process (shared_context): each new one leaks inside moderngl.
-        self.resources = res = Resources(shared_context(create_context))
+    @property
+    def resources(self) -> Resources | None:
+        """The factory of every GL object of the open backend; None when closed."""
+        return None if self.session is None else self.session.res
+
+    def start(self, plan: Plan) -> Session:
+        """A wrapper of the process's one EGL context (shared_context: each new context leaks
+        inside moderngl), brought to a known state."""
+        res = Resources(shared_context(create_context))
         try:
             res.reset()
-            self._build(res, scene, plan)
-            res.check_error("open")
+            return Session(res, Limits.of(res.ctx))
         except BaseException:
-            self.close()
+            res.release()
             raise
 
-    def _build(self, res: Resources, scene: PreparedScene, plan: Plan) -> None:
-        """Allocate the passes the plan names (limits and, on a software renderer, host memory
-        checked before anything is allocated)."""
-        limits = Limits.of(res.ctx)
-        limits.check("output size", plan.size)
-        if plan.has("shadow"):
-            limits.check("shadow map size", (plan.shadow_map_size, plan.shadow_map_size))
-        if is_software(res.ctx.info["GL_RENDERER"]):
-            where = "the host (a software renderer draws in system memory)"
-            check_memory("moderngl", where, memory_need(scene, plan), plan, host_memory())
-        res.ctx.front_face = "ccw"
-        res.ctx.cull_face = "back"
-        vertices = res.buffer(vertex_data(scene))
-        if plan.has("shadow"):
-            self.shadow = ShadowPass(res, vertices, plan.shadow_map_size)
-        self.geometry = GeometryPass(res, limits, scene, vertices, plan.size)
-        if plan.has("ssao"):
-            self.ssao = SSAOPass(res, self.geometry, plan.size, plan.samples.ssao.shape[1])
-        self.shade = ShadePass(res, self.geometry, self.ssao, self.shadow, plan.size)
-        self.accumulation = AccumulatePass(
-            res, self.shade, plan.size, plan.accumulation_format, plan.rounding
-        )
+    def check_size(self, what: str, size: tuple[int, int]) -> None:
+        """The GL limits of the context (texture, viewport, renderbuffer)."""
+        self.session.limits.check(what, size)
 
-    def _ready(self) -> tuple[Resources, Plan]:
-        """The open resources and plan, or an error if the backend is not open."""
-        if self.resources is None or self.plan is None or self.accumulation is None:
-            raise RuntimeError("moderngl backend is not open: call open(scene, plan) first")
-        self.resources.activate()
-        return self.resources, self.plan
+    def memory(self, scene: PreparedScene, plan: Plan) -> tuple[str, int, tuple[int, str] | None]:
+        """Host memory on a software renderer (it draws in system memory); else not checked."""
+        if not is_software(self.session.res.ctx.info["GL_RENDERER"]):
+            return "", 0, None
+        where = "the host (a software renderer draws in system memory)"
+        return where, memory_need(scene, plan), host_memory()
 
-    def render(self, frame: Frame, dirty: frozenset[str]) -> None:
-        """Run the dirty passes of IF frame.index in dependency order."""
-        res, plan = self._ready()
-        assert self.geometry is not None and self.shade is not None
-        self._frame = frame.index
-        if self.shadow is not None and "shadow" in dirty:
-            with self.timed("shadow"):
-                self.shadow.run(frame)
-        if "geometry" in dirty:
-            with self.timed("geometry"):
-                self.geometry.run(plan, frame)
-        if self.ssao is not None and "ssao" in dirty:
-            with self.timed("ssao"):
-                self.ssao.run(plan, frame)
-        if "shade" in dirty:
-            with self.timed("shade"):
-                self.shade.run(plan, frame)
-        if self.debug:
-            res.check_error(f"rendering frame {frame.index}")
+    def upload(self, scene: PreparedScene) -> None:
+        """The triangles as one static vertex buffer (shadow and geometry passes draw it)."""
+        self.session.vertices = self.session.res.buffer(vertex_data(scene))
 
-    def accumulate(self, weight: float) -> None:
-        """acc = acc + (IF - acc) * weight, rounded into the plan's format in the shader."""
-        _, plan = self._ready()
-        assert self.accumulation is not None
-        with self.timed("accumulate"):
-            self.accumulation.run(weight, self._frame, plan.rounding_seed)
+    def stop(self, session: Session) -> None:
+        """Release every GL object of the session (the shared context stays)."""
+        session.res.release()
 
-    def read(self, what: Readable = "accumulated") -> np.ndarray:
-        """Read a buffer back as float32, top row first."""
-        self._ready()
-        assert self.geometry is not None and self.shade is not None
-        assert self.accumulation is not None
-        if what == "accumulated":
-            return _image(self.accumulation.result)
-        if what == "frame":
-            return _image(self.shade.frame)
-        if what == "depth":
-            return _image(self.geometry.depth)[..., 0]
-        if what in ("normal", "albedo"):
-            return self.geometry.per_face(_image(self.geometry.position), what)
-        if what == "ao":
-            if self.ssao is None:
-                width, height = self.geometry.position.size
-                return np.ones((height, width), np.float32)
-            return _image(self.ssao.ao)[..., 0]
-        if what == "shadow_map":
-            if self.shadow is None:
-                raise ValueError("no shadow map: the plan has no shadow pass")
-            return _image(self.shadow.map)[..., 0]
-        raise ValueError(f"cannot read {what!r}; readable: {', '.join(get_args(Readable))}")
+    def activate(self) -> None:
+        """Make the session's context current."""
+        self.session.res.activate()
+
+    def check_errors(self, where: str, frame: Frame | None = None) -> None:
+        """The GL error flag after open, and after each frame in debug mode."""
+        if frame is None or self.debug:
+            self.session.res.check_error(where)
 
     def sync(self) -> None:
         """Wait for the GL queue to drain (ctx.finish)."""
-        if self.resources is not None:
-            self.resources.activate()
-            self.resources.ctx.finish()
-
-    def close(self) -> None:
-        """Release every GL object of this backend (the shared context stays); safe twice."""
-        if self.resources is not None:
-            self.resources.release()
-        self.resources = None
-        self.geometry = self.shadow = self.ssao = self.shade = self.accumulation = None
+        if self.session is not None:
+            self.session.res.activate()
+            self.session.res.ctx.finish()

@@ -336,6 +336,17 @@ class Resources:
             raise RuntimeError(f"moderngl: {error} after {where}")
 
 
+_DTYPES = {"f1": np.uint8, "f2": np.float16, "f4": np.float32}
+
+
+def read_texture(texture: moderngl.Texture) -> np.ndarray:
+    """A texture as float32 (H, W, C), top row first (window row 0 is the bottom)."""
+    width, height = texture.size
+    data = np.frombuffer(texture.read(), _DTYPES[texture.dtype])
+    image = data.reshape(height, width, texture.components)[::-1].astype(np.float32)
+    return image / np.float32(255.0) if texture.dtype == "f1" else image
+
+
 def mat4(m: np.ndarray) -> bytes:
     """A 4x4 (row-major, any float) matrix as the column-major float32 bytes GLSL expects."""
     return np.ascontiguousarray(np.asarray(m, np.float32).T).tobytes()

@@ -2,10 +2,13 @@
 
 from __future__ import annotations
 
+from collections.abc import Mapping
+from typing import Any, ClassVar
+
 import moderngl
 import numpy as np
 
-from mfpipe.backends.moderngl.context import Limits, Resources, mat4
+from mfpipe.backends.moderngl.context import mat4, read_texture
 from mfpipe.contract import Frame, Plan, PreparedScene
 from mfpipe.errors import BackendUnavailable
 
@@ -49,10 +52,11 @@ class GeometryPass:
     # the values (the same float32 numbers, read with texelFetch). That keeps the pass at 20
     # bytes per pixel instead of 52, most of its cost on a software rasterizer.
 
-    def __init__(
-        self, res: Resources, limits: Limits, scene: PreparedScene, vertices: moderngl.Buffer,
-        size: tuple[int, int],
-    ) -> None:
+    readable: ClassVar[frozenset[str]] = frozenset({"depth", "normal", "albedo"})
+
+    def __init__(self, session: Any, scene: PreparedScene, plan: Plan,
+                 passes: Mapping[str, Any]) -> None:
+        res, size = session.res, plan.size
         if scene.triangle_count > MAX_FACES:
             raise BackendUnavailable(
                 f"moderngl: {scene.triangle_count} triangles exceed the {MAX_FACES} this backend "
@@ -62,11 +66,11 @@ class GeometryPass:
         self.normals = np.vstack([np.zeros((1, 3), np.float32), scene.normals])
         self.colors = np.vstack([np.zeros((1, 3), np.float32), scene.colors])
         table, table_size = face_table(scene, 1 << FACE_ROW_BITS)
-        limits.check("face table", table_size)
+        session.limits.check("face table", table_size)
         self.faces = res.texture(table_size, 4, "f4")
         self.faces.write(table.tobytes())
         self.program = res.program("geometry.vert.glsl", "geometry.frag.glsl")
-        self.vao = res.vertex_array(self.program, [(vertices, "3f", "in_position")])
+        self.vao = res.vertex_array(self.program, [(session.vertices, "3f", "in_position")])
         self.position = res.texture(size, 4, "f4")
         self.depth = res.depth_texture(size)
         self.framebuffer = res.framebuffer([self.position], self.depth)
@@ -86,7 +90,10 @@ class GeometryPass:
         self.ctx.depth_func = ">"
         self.vao.render(moderngl.TRIANGLES)
 
-    def per_face(self, position: np.ndarray, what: str) -> np.ndarray:
-        """(H, W, 3) normal or albedo image from a read-back position image (zeros off cover)."""
-        index = position[..., 3].astype(np.int64)
+    def read(self, what: str) -> np.ndarray:
+        """Window depth (H, W), or the (H, W, 3) normal or albedo image: per face, from the
+        face index of the read-back positions (zeros off cover)."""
+        if what == "depth":
+            return read_texture(self.depth)[..., 0]
+        index = read_texture(self.position)[..., 3].astype(np.int64)
         return (self.normals if what == "normal" else self.colors)[index]

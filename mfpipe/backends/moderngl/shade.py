@@ -2,27 +2,26 @@
 
 from __future__ import annotations
 
+from collections.abc import Mapping
+from typing import Any, ClassVar
+
 import moderngl
 import numpy as np
 
-from mfpipe.backends.moderngl.context import Resources, mat4
-from mfpipe.backends.moderngl.raster import FACE_ROW_BITS, GeometryPass
-from mfpipe.backends.moderngl.shadow import ShadowPass
-from mfpipe.backends.moderngl.ssao import SSAOPass
-from mfpipe.contract import Frame, Plan
+from mfpipe.backends.moderngl.context import mat4, read_texture
+from mfpipe.backends.moderngl.raster import FACE_ROW_BITS
+from mfpipe.contract import Frame, Plan, PreparedScene
 
 
 class ShadePass:
     """IF = albedo * (ambient * ao + intensity * max(n.l, 0) * s), background where uncovered."""
 
-    def __init__(
-        self,
-        res: Resources,
-        geometry: GeometryPass,
-        ssao: SSAOPass | None,
-        shadow: ShadowPass | None,
-        size: tuple[int, int],
-    ) -> None:
+    readable: ClassVar[frozenset[str]] = frozenset({"frame"})
+
+    def __init__(self, session: Any, scene: PreparedScene, plan: Plan,
+                 passes: Mapping[str, Any]) -> None:
+        res, size = session.res, plan.size
+        geometry, ssao, shadow = passes["geometry"], passes.get("ssao"), passes.get("shadow")
         self.ctx = res.ctx
         self.geometry, self.ssao, self.shadow = geometry, ssao, shadow
         defines = {
@@ -59,3 +58,7 @@ class ShadePass:
         self.framebuffer.use()
         self.ctx.enable_only(moderngl.NOTHING)
         self.vao.render(moderngl.TRIANGLES, vertices=3)
+
+    def read(self, what: str) -> np.ndarray:
+        """The intermediate frame (H, W, 4), top row first."""
+        return read_texture(self.frame)

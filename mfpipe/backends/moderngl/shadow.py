@@ -2,23 +2,32 @@
 
 from __future__ import annotations
 
-import moderngl
+from collections.abc import Mapping
+from typing import Any, ClassVar
 
-from mfpipe.backends.moderngl.context import Resources, mat4
-from mfpipe.contract import Frame
+import moderngl
+import numpy as np
+
+from mfpipe.backends.moderngl.context import mat4, read_texture
+from mfpipe.contract import Frame, Plan, PreparedScene
 
 
 class ShadowPass:
     """A float32 depth map rasterized like the geometry pass (GREATER, culled), no offsets."""
 
-    def __init__(self, res: Resources, vertices: moderngl.Buffer, size: int) -> None:
+    readable: ClassVar[frozenset[str]] = frozenset({"shadow_map"})
+
+    def __init__(self, session: Any, scene: PreparedScene, plan: Plan,
+                 passes: Mapping[str, Any]) -> None:
+        res = session.res
         self.ctx = res.ctx
         self.program = res.program("shadow.vert.glsl", "shadow.frag.glsl")
-        self.vao = res.vertex_array(self.program, [(vertices, "3f", "in_position")])
+        self.vao = res.vertex_array(self.program, [(session.vertices, "3f", "in_position")])
+        size = plan.shadow_map_size
         self.map = res.depth_texture((size, size))
         self.framebuffer = res.framebuffer([], self.map)
 
-    def run(self, frame: Frame) -> None:
+    def run(self, plan: Plan, frame: Frame) -> None:
         """Clear the map to 0 and draw every triangle with the frame's light view-projection."""
         self.program["light_view_proj"].write(mat4(frame.light_view_proj))
         self.framebuffer.use()
@@ -26,3 +35,7 @@ class ShadowPass:
         self.ctx.enable_only(moderngl.DEPTH_TEST | moderngl.CULL_FACE)
         self.ctx.depth_func = ">"
         self.vao.render(moderngl.TRIANGLES)
+
+    def read(self, what: str) -> np.ndarray:
+        """The map's window depth (reversed-Z), float32, top row first."""
+        return read_texture(self.map)[..., 0]

@@ -2,25 +2,22 @@
 
 from __future__ import annotations
 
+from collections.abc import Mapping
+from typing import Any, ClassVar
+
 import moderngl
 import numpy as np
 
-from mfpipe.backends.moderngl.context import Resources
-from mfpipe.backends.moderngl.raster import FACE_ROW_BITS, GeometryPass
-from mfpipe.contract import Frame, Plan
-from mfpipe.conventions import SSAO_EPSILON
-
-DEGREES = np.arange(360, dtype=np.float32) * np.float32(np.pi / 180.0)
-"""The 360 per-pixel rotations of conventions.ssao_rotation, in radians (float32)."""
+from mfpipe.backends.moderngl.context import read_texture
+from mfpipe.backends.moderngl.raster import FACE_ROW_BITS
+from mfpipe.contract import Frame, Plan, PreparedScene
+from mfpipe.conventions import ssao_directions, ssao_uniforms
 
 
 def direction_table(samples: np.ndarray) -> np.ndarray:
     """(M, 360, 4) float32: cos and sin of angle_j + k degrees, alpha_j, 0 (as the reference)."""
-    angle = samples[:, :1].astype(np.float32)
-    phi = angle + DEGREES[None, :]
     table = np.zeros((len(samples), 360, 4), np.float32)
-    table[..., 0] = np.cos(phi)
-    table[..., 1] = np.sin(phi)
+    table[..., 0], table[..., 1] = ssao_directions(samples)
     table[..., 2] = samples[:, 1:2]
     return table
 
@@ -28,11 +25,13 @@ def direction_table(samples: np.ndarray) -> np.ndarray:
 class SSAOPass:
     """ao (H x W, float32) per conventions.ssao_reference; M is compiled into the shader."""
 
-    def __init__(
-        self, res: Resources, geometry: GeometryPass, size: tuple[int, int], samples: int
-    ) -> None:
+    readable: ClassVar[frozenset[str]] = frozenset({"ao"})
+
+    def __init__(self, session: Any, scene: PreparedScene, plan: Plan,
+                 passes: Mapping[str, Any]) -> None:
+        res, size, samples = session.res, plan.size, plan.samples.ssao.shape[1]
         self.ctx = res.ctx
-        self.geometry = geometry
+        self.geometry = passes["geometry"]
         self.samples = samples
         self.program = res.program(
             "fullscreen.vert.glsl", "ssao.frag.glsl", {"M": samples, "FACE_ROW_BITS": FACE_ROW_BITS}
@@ -47,14 +46,10 @@ class SSAOPass:
 
     def run(self, plan: Plan, frame: Frame) -> None:
         """Obscurance of every pixel from the G-buffer's positions and the face normals."""
-        program = self.program
-        radius = plan.ssao_radius
-        program["view_z"].value = tuple(np.float32(plan.camera.view[2]).tolist())
-        program["radius_scale"].value = float(np.float32(radius * plan.camera.proj_scale))
-        program["radius2"].value = float(np.float32(radius * radius))
-        program["epsilon2"].value = float(np.float32(SSAO_EPSILON * radius * radius))
-        program["bias"].value = plan.ssao_bias
-        program["intensity"].value = plan.ssao_intensity
+        uniforms = ssao_uniforms(plan.camera.view, plan.camera.proj_scale, plan.ssao_radius,
+                                 plan.ssao_bias, plan.ssao_intensity)
+        for name, value in uniforms.items():
+            self.program[name].value = value
         self.directions.write(direction_table(frame.ssao).tobytes())
         self.geometry.position.use(0)
         self.geometry.faces.use(1)
@@ -62,3 +57,7 @@ class SSAOPass:
         self.framebuffer.use()
         self.ctx.enable_only(moderngl.NOTHING)
         self.vao.render(moderngl.TRIANGLES, vertices=3)
+
+    def read(self, what: str) -> np.ndarray:
+        """The obscurance (H, W), top row first."""
+        return read_texture(self.ao)[..., 0]

@@ -10,12 +10,15 @@ pixel (x, y), y from the bottom row.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
+from typing import Any, ClassVar
+
 import numpy as np
+import warp as wp
 
-from mfpipe.backends.warp.context import Launcher, warp
-from mfpipe.backends.warp.shade import ShadePass
+from mfpipe.backends.warp.context import top_first
+from mfpipe.contract import Plan, PreparedScene
 
-wp = warp()
 wp.set_module_options({"enable_backward": False})
 
 UNORM8 = wp.constant(float(np.float32(1.0 / 255.0)))
@@ -94,20 +97,22 @@ _STORAGE = {"rgba32f": wp.vec4, "rgba16f": wp.vec4h, "rgba8": wp.vec4ub}
 class AccumulatePass:
     """The multi-frame in its storage format, cleared to 0 when opened."""
 
-    def __init__(self, launcher: Launcher, shade: ShadePass, size: tuple[int, int], fmt: str,
-                 rounding: str) -> None:
-        self.launcher = launcher
-        self.shade = shade
-        self.format = fmt
-        self.stochastic = rounding == "stochastic"
-        self.size = size
-        width, height = size
-        self.acc = wp.zeros(height * width, dtype=_STORAGE[fmt], device=launcher.device)
-        residual_size = height * width if fmt == "rgba32f" else 0
-        self.residual = wp.zeros(residual_size, dtype=wp.vec4, device=launcher.device)
+    readable: ClassVar[frozenset[str]] = frozenset({"accumulated"})
 
-    def run(self, weight: float, frame: int, seed: int) -> None:
-        """Blend the IF of frame index `frame` into the multi-frame with the given weight."""
+    def __init__(self, session: Any, scene: PreparedScene, plan: Plan,
+                 passes: Mapping[str, Any]) -> None:
+        self.launcher = session.launcher
+        self.shade = passes["shade"]
+        self.format = fmt = plan.accumulation_format
+        self.stochastic = plan.rounding == "stochastic"
+        self.size = width, height = plan.size
+        self.acc = wp.zeros(height * width, dtype=_STORAGE[fmt], device=session.device)
+        residual_size = height * width if fmt == "rgba32f" else 0
+        self.residual = wp.zeros(residual_size, dtype=wp.vec4, device=session.device)
+
+    def accumulate(self, weight: float, noise_base: int) -> None:
+        """Blend the last IF into the multi-frame with the given weight (stochastic rounding
+        hashes with noise_base, conventions.noise_base of the frame)."""
         width, height = self.size
         w = float(np.float32(weight))
         source = self.shade.frame
@@ -116,14 +121,13 @@ class AccumulatePass:
         elif self.format == "rgba16f":
             self.launcher.pixels(accumulate16, height, width, [source, w, self.acc])
         else:
-            base = (frame * 26699 + seed * 104729) % (1 << 32)
             self.launcher.pixels(accumulate8, height, width, [
-                source, w, int(self.stochastic), wp.uint32(base), width, self.acc])
+                source, w, int(self.stochastic), wp.uint32(noise_base), width, self.acc])
 
-    def read(self) -> np.ndarray:
-        """The multi-frame as float32 (H, W, 4), window rows."""
+    def read(self, what: str) -> np.ndarray:
+        """The multi-frame as float32 (H, W, 4), top row first."""
         width, height = self.size
         data = self.acc.numpy().reshape(height, width, 4)
         if self.format == "rgba8":
-            return data.astype(np.float32) / np.float32(255.0)
-        return data.astype(np.float32)
+            return top_first(data.astype(np.float32) / np.float32(255.0))
+        return top_first(data)

@@ -4,13 +4,11 @@ from __future__ import annotations
 
 import gc
 import sys
-import time
-from typing import ClassVar, get_args
+from dataclasses import dataclass
+from types import ModuleType
+from typing import ClassVar
 
-import numpy as np
-
-from mfpipe.backends.base import Backend, Readable
-from mfpipe.backends.memory import check_memory
+from mfpipe.backends.base import PassFactory, PassTableBackend
 from mfpipe.backends.warp import accumulate, raster, shade, ssao, triangles
 from mfpipe.backends.warp.accumulate import AccumulatePass
 from mfpipe.backends.warp.context import (
@@ -28,13 +26,18 @@ from mfpipe.backends.warp.raster import GeometryPass, SceneArrays
 from mfpipe.backends.warp.shade import ShadePass
 from mfpipe.backends.warp.shadow import ShadowPass
 from mfpipe.backends.warp.ssao import SSAOPass
-from mfpipe.contract import Frame, Plan, PreparedScene
+from mfpipe.contract import Plan, PreparedScene
 from mfpipe.errors import BackendUnavailable
 
 _ACC_BYTES = {"rgba32f": 32, "rgba16f": 8, "rgba8": 4}
 """Accumulation bytes per pixel (rgba32f: the sum and its rounding residual)."""
 _TRIANGLE_BYTES = 56 + 48
 """A ScreenTriangle and its Planes (warp structs), per triangle and raster."""
+KERNELS: dict[str, tuple[ModuleType, ...]] = {
+    "shadow": (triangles, raster), "geometry": (triangles, raster), "ssao": (ssao,),
+    "shade": (shade,), "accumulate": (accumulate,),
+}
+"""The modules whose kernels each pass launches (compiled by open() for the plan's passes)."""
 
 
 def memory_need(scene: PreparedScene, plan: Plan) -> int:
@@ -54,7 +57,16 @@ def memory_need(scene: PreparedScene, plan: Plan) -> int:
     return need + faces * (36 + 12 + 12) + int(faces * raster.ROOM) * _TRIANGLE_BYTES * rasters
 
 
-class WarpBackend(Backend):
+@dataclass
+class Session:
+    """The device, its launcher (CPU threads) and, once uploaded, the scene's arrays."""
+
+    device: str
+    launcher: Launcher
+    scene: SceneArrays | None = None
+
+
+class WarpBackend(PassTableBackend):
     """Rasterizes with warp kernels on 'cpu' (default) or a CUDA device ('cuda', 'cuda:N').
 
     ``setup_times`` holds the seconds of the last open(): 'init' (the process's one warp
@@ -66,17 +78,9 @@ class WarpBackend(Backend):
     capabilities: ClassVar[frozenset[str]] = frozenset(
         {"rgba8", "rgba16f", "rgba32f", "stochastic"}
     )
-
-    def __init__(self, device: str | None = None) -> None:
-        super().__init__(device)
-        self.launcher: Launcher | None = None
-        self.scene: SceneArrays | None = None
-        self.geometry: GeometryPass | None = None
-        self.shadow: ShadowPass | None = None
-        self.ssao: SSAOPass | None = None
-        self.shade: ShadePass | None = None
-        self.accumulation: AccumulatePass | None = None
-        self._frame = 0
+    pass_table: ClassVar[dict[str, PassFactory]] = dict(
+        shadow=ShadowPass, geometry=GeometryPass, ssao=SSAOPass, shade=ShadePass,
+        accumulate=AccumulatePass)
 
     @classmethod
     def unavailable_reason(cls, device: str | None = None) -> str | None:
@@ -98,129 +102,55 @@ class WarpBackend(Backend):
         """warp's version and the device (cpu, or the CUDA device's name)."""
         return device_description(device) if unavailable_reason(device) is None else ""
 
-    def open(self, scene: PreparedScene, plan: Plan) -> None:
-        """Compile the kernels of the plan's passes, upload the triangles, allocate the passes."""
-        reason = unavailable_reason(self.device)
-        if reason is not None:
-            raise BackendUnavailable(f"warp: {reason}")
-        self.close()
-        limits = Limits()
-        limits.check("output size", plan.size)
-        if plan.has("shadow"):
-            limits.check("shadow map size", (plan.shadow_map_size, plan.shadow_map_size))
+    @property
+    def launcher(self) -> Launcher | None:
+        """The launcher of the open backend; None when closed."""
+        return None if self.session is None else self.session.launcher
+
+    def start(self, plan: Plan) -> Session:
+        """warp started (once per process, timed as 'init'), the device and its launcher."""
         warp()
+        self.setup_times.update(STARTUP)
         device = resolve_device(self.device)
-        need = memory_need(scene, plan)
-        check_memory("warp", f"device '{device}'", need, plan, available_memory(device))
-        self.setup_times = dict(STARTUP)
-        self.plan = plan
-        try:
-            modules = [triangles, raster, shade, accumulate] + ([ssao] if plan.has("ssao") else [])
-            for module, seconds in load_modules(modules, device).items():
-                self.setup_times[f"compile:{module}"] = seconds
-            started = time.perf_counter()
-            self._build(scene, plan, device)
-            self.sync()
-            self.setup_times["upload"] = time.perf_counter() - started
-        except RuntimeError as exc:
-            self.close()
-            if "failed to allocate" not in str(exc).lower():
-                raise
-            width, height = plan.size
-            raise BackendUnavailable(
-                f"warp: not enough memory on device '{device}' for the buffers of a "
-                f"{width}x{height} output ({exc}); choose a smaller size or shadow map"
-            ) from exc
-        except BaseException:
-            self.close()
-            raise
+        return Session(device, Launcher(device))
 
-    def _build(self, scene: PreparedScene, plan: Plan, device: str) -> None:
-        """Allocate the passes the plan names, and nothing else."""
-        self.launcher = launcher = Launcher(device)
-        self.scene = SceneArrays(scene, device)
-        if plan.has("shadow"):
-            self.shadow = ShadowPass(launcher, self.scene, plan.shadow_map_size)
-        self.geometry = GeometryPass(launcher, self.scene, plan.size)
-        if plan.has("ssao"):
-            self.ssao = SSAOPass(launcher, self.geometry, plan.size, plan.samples.ssao.shape[1])
-        self.shade = ShadePass(launcher, self.geometry, self.ssao, self.shadow, plan.size)
-        self.accumulation = AccumulatePass(launcher, self.shade, plan.size,
-                                           plan.accumulation_format, plan.rounding)
+    def check_size(self, what: str, size: tuple[int, int]) -> None:
+        """The rasterizer's fixed-point range."""
+        Limits().check(what, size)
 
-    def _ready(self) -> Plan:
-        """The plan, or an error if the backend is not open."""
-        if self.launcher is None or self.plan is None:
-            raise RuntimeError("warp backend is not open: call open(scene, plan) first")
-        return self.plan
+    def memory(self, scene: PreparedScene, plan: Plan) -> tuple[str, int, tuple[int, str] | None]:
+        """The device's free memory (CUDA) or the host's (cpu)."""
+        device = self.session.device
+        return f"device '{device}'", memory_need(scene, plan), available_memory(device)
 
-    def render(self, frame: Frame, dirty: frozenset[str]) -> None:
-        """Run the dirty passes of IF frame.index in dependency order."""
-        plan = self._ready()
-        self._frame = frame.index
-        if self.shadow is not None and "shadow" in dirty:
-            with self.timed("shadow"):
-                self.shadow.run(frame)
-        if self.geometry is not None and "geometry" in dirty:
-            with self.timed("geometry"):
-                self.geometry.run(plan, frame)
-        if self.ssao is not None and "ssao" in dirty:
-            with self.timed("ssao"):
-                self.ssao.run(plan, frame)
-        if self.shade is not None and "shade" in dirty:
-            with self.timed("shade"):
-                self.shade.run(plan, frame)
+    def load(self, plan: Plan) -> None:
+        """Compile (or load from warp's cache) the kernels of the plan's passes."""
+        modules = list(dict.fromkeys(m for step in plan.passes for m in KERNELS[step.name]))
+        for module, seconds in load_modules(modules, self.session.device).items():
+            self.setup_times[f"compile:{module}"] = seconds
 
-    def accumulate(self, weight: float) -> None:
-        """acc = acc + (IF - acc) * weight, rounded into the plan's format."""
-        plan = self._ready()
-        assert self.accumulation is not None
-        with self.timed("accumulate"):
-            self.accumulation.run(weight, self._frame, plan.rounding_seed)
+    def upload(self, scene: PreparedScene) -> None:
+        """The triangles' corners, normals and colours."""
+        self.session.scene = SceneArrays(scene, self.session.device)
 
-    def read(self, what: Readable = "accumulated") -> np.ndarray:
-        """Read a buffer back as float32, top row first."""
-        self._ready()
-        assert self.geometry is not None and self.shade is not None
-        assert self.accumulation is not None
-        g = self.geometry
-        if what == "accumulated":
-            return _top_first(self.accumulation.read())
-        if what == "frame":
-            return _top_first(g.image(self.shade.frame, 4))
-        if what == "depth":
-            return _top_first(g.raster.depth())
-        if what == "normal":
-            return _top_first(g.image(g.normal, 3))
-        if what == "albedo":
-            return _top_first(g.image(g.albedo, 3))
-        if what == "ao":
-            if self.ssao is None:
-                return np.ones(g.size[::-1], np.float32)
-            return _top_first(g.image(self.ssao.ao, 1))
-        if what == "shadow_map":
-            if self.shadow is None:
-                raise ValueError("no shadow map: the plan has no shadow pass")
-            return self.shadow.read()
-        raise ValueError(f"cannot read {what!r}; readable: {', '.join(get_args(Readable))}")
+    def stop(self, session: Session) -> None:
+        """Stop the launch threads (the arrays go with the session)."""
+        session.launcher.close()
+
+    def allocation_error(self, exc: BaseException, plan: Plan) -> Exception | None:
+        """warp's failed allocation as a BackendUnavailable naming the size."""
+        if not isinstance(exc, RuntimeError) or "failed to allocate" not in str(exc).lower():
+            return None
+        width, height = plan.size
+        return BackendUnavailable(
+            f"warp: not enough memory on device '{resolve_device(self.device)}' for the buffers "
+            f"of a {width}x{height} output ({exc}); choose a smaller size or shadow map"
+        )
 
     def sync(self) -> None:
         """Wait until the device has finished all launched work."""
-        if self.launcher is not None:
-            warp().synchronize_device(self.launcher.device)
-
-    def close(self) -> None:
-        """Free every array and stop the launch threads; safe to call twice."""
-        if self.launcher is not None:
-            self.launcher.close()
-        self.launcher = None
-        self.scene = self.geometry = self.shadow = self.ssao = self.shade = None
-        self.accumulation = None
-
-
-def _top_first(image: np.ndarray) -> np.ndarray:
-    """A window-ordered (row 0 at the bottom) array as float32, top row first."""
-    return np.ascontiguousarray(image[::-1], dtype=np.float32)
+        if self.session is not None:
+            warp().synchronize_device(self.session.device)
 
 
 __all__ = ["WarpBackend"]

@@ -21,6 +21,8 @@ from dataclasses import dataclass
 from itertools import pairwise
 from types import ModuleType
 
+import numpy as np
+
 from mfpipe.backends.memory import host_memory
 from mfpipe.errors import BackendUnavailable
 
@@ -160,6 +162,11 @@ def _compile_note(device: str, cache: str | None) -> None:
         file=sys.stderr,
         flush=True,
     )
+
+
+def top_first(image: np.ndarray) -> np.ndarray:
+    """A window-ordered (row 0 at the bottom) array as float32, top row first."""
+    return np.ascontiguousarray(image[::-1], dtype=np.float32)
 
 
 class Launcher:

@@ -21,11 +21,14 @@ triangles (the ground) do not serialise.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from functools import partial
+from typing import Any, ClassVar
 
 import numpy as np
+import warp as wp
 
-from mfpipe.backends.warp.context import Launcher, warp
+from mfpipe.backends.warp.context import Launcher, top_first
 from mfpipe.backends.warp.triangles import (
     MAX_FACES,
     SUB_BITS,
@@ -40,7 +43,6 @@ from mfpipe.backends.warp.triangles import setup as setup_kernel
 from mfpipe.contract import Frame, Plan, PreparedScene
 from mfpipe.errors import BackendUnavailable
 
-wp = warp()
 wp.set_module_options({"enable_backward": False})
 
 CLEAR_BITS = 0
@@ -277,11 +279,14 @@ class GeometryPass:
     """G-buffer at the output size: albedo, normal, world position (w: coverage); the window
     depth is read from the visibility keys."""
 
-    def __init__(self, launcher: Launcher, scene: SceneArrays, size: tuple[int, int]) -> None:
-        self.launcher = launcher
-        self.scene = scene
-        self.size = size
-        self.raster = Rasterizer(launcher, scene.corners, size)
+    readable: ClassVar[frozenset[str]] = frozenset({"depth", "normal", "albedo"})
+
+    def __init__(self, session: Any, scene: PreparedScene, plan: Plan,
+                 passes: Mapping[str, Any]) -> None:
+        self.launcher = launcher = session.launcher
+        self.scene = session.scene
+        self.size = size = plan.size
+        self.raster = Rasterizer(launcher, self.scene.corners, size)
         width, height = size
         device = launcher.device
         self.albedo = wp.zeros(height * width, dtype=wp.vec3, device=device)
@@ -303,3 +308,9 @@ class GeometryPass:
         width, height = self.size
         data = array.numpy().reshape(height, width, -1)[..., :channels]
         return data[..., 0] if channels == 1 else data
+
+    def read(self, what: str) -> np.ndarray:
+        """Window depth (H, W), or the normal or albedo image (H, W, 3), top row first."""
+        if what == "depth":
+            return top_first(self.raster.depth())
+        return top_first(self.image(self.normal if what == "normal" else self.albedo, 3))

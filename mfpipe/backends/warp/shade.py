@@ -11,16 +11,17 @@ the same side of every depth comparison.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
+from typing import Any, ClassVar
+
 import numpy as np
+import warp as wp
 
-from mfpipe.backends.warp.context import Launcher, warp
-from mfpipe.backends.warp.raster import GeometryPass, mat44
-from mfpipe.backends.warp.shadow import ShadowPass
-from mfpipe.backends.warp.ssao import SSAOPass
+from mfpipe.backends.warp.context import top_first
+from mfpipe.backends.warp.raster import mat44
 from mfpipe.backends.warp.triangles import bits_float
-from mfpipe.contract import Frame, Plan
+from mfpipe.contract import Frame, Plan, PreparedScene
 
-wp = warp()
 wp.set_module_options({"enable_backward": False})
 
 
@@ -78,15 +79,16 @@ def shade(
 class ShadePass:
     """The intermediate frame (H x W RGBA, float32)."""
 
-    def __init__(self, launcher: Launcher, geometry: GeometryPass, ssao: SSAOPass | None,
-                 shadow: ShadowPass | None, size: tuple[int, int]) -> None:
-        self.launcher = launcher
-        self.geometry = geometry
-        self.ssao = ssao
-        self.shadow = shadow
-        self.size = size
-        width, height = size
-        device = launcher.device
+    readable: ClassVar[frozenset[str]] = frozenset({"frame"})
+
+    def __init__(self, session: Any, scene: PreparedScene, plan: Plan,
+                 passes: Mapping[str, Any]) -> None:
+        self.launcher = session.launcher
+        self.geometry = passes["geometry"]
+        self.ssao = passes.get("ssao")
+        self.shadow = passes.get("shadow")
+        self.size = width, height = plan.size
+        device = session.device
         self.frame = wp.zeros(height * width, dtype=wp.vec4, device=device)
         self._no_ao = wp.ones(1, dtype=float, device=device)
         self._no_map = wp.zeros(1, dtype=wp.uint32, device=device)
@@ -104,3 +106,7 @@ class ShadePass:
             wp.vec3(*frame.light_dir.tolist()), float(np.float32(plan.light_intensity)),
             float(np.float32(plan.light_ambient)), wp.vec3(*np.float32(plan.background).tolist()),
             self.frame])
+
+    def read(self, what: str) -> np.ndarray:
+        """The intermediate frame (H, W, 4), top row first."""
+        return top_first(self.geometry.image(self.frame, 4))

@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+from collections.abc import Mapping
+from typing import Any, ClassVar
+
 import numpy as np
 
-from mfpipe.backends.warp.context import Launcher
-from mfpipe.backends.warp.raster import Rasterizer, SceneArrays
-from mfpipe.contract import Frame
+from mfpipe.backends.warp.raster import Rasterizer
+from mfpipe.contract import Frame, Plan, PreparedScene
 
 
 class ShadowPass:
@@ -16,14 +18,18 @@ class ShadowPass:
     test does; the shade pass reads its bits.
     """
 
-    def __init__(self, launcher: Launcher, scene: SceneArrays, size: int) -> None:
-        self.size = size
-        self.raster = Rasterizer(launcher, scene.corners, (size, size), depth_only=True)
+    readable: ClassVar[frozenset[str]] = frozenset({"shadow_map"})
 
-    def run(self, frame: Frame) -> None:
+    def __init__(self, session: Any, scene: PreparedScene, plan: Plan,
+                 passes: Mapping[str, Any]) -> None:
+        self.size = size = plan.shadow_map_size
+        self.raster = Rasterizer(session.launcher, session.scene.corners, (size, size),
+                                 depth_only=True)
+
+    def run(self, plan: Plan, frame: Frame) -> None:
         """Clear the map to depth 0 and draw every triangle with the light's view-projection."""
         self.raster.draw(None, frame.light_view_proj)
 
-    def read(self) -> np.ndarray:
+    def read(self, what: str) -> np.ndarray:
         """The map's window depth, float32, top row first."""
         return np.ascontiguousarray(self.raster.depth()[::-1])

@@ -16,14 +16,16 @@ backends agree to the bit wherever their cosines do.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
+from typing import Any, ClassVar
+
 import numpy as np
+import warp as wp
 
-from mfpipe.backends.warp.context import Launcher, warp
-from mfpipe.backends.warp.raster import GeometryPass
-from mfpipe.contract import Frame, Plan
-from mfpipe.conventions import SSAO_EPSILON
+from mfpipe.backends.warp.context import top_first
+from mfpipe.contract import Frame, Plan, PreparedScene
+from mfpipe.conventions import ssao_directions, ssao_uniforms
 
-wp = warp()
 wp.set_module_options({"enable_backward": False})
 
 
@@ -85,23 +87,18 @@ def ssao(
     ao[i] = wp.clamp(1.0 - intensity * total / float(m), 0.0, 1.0)
 
 
-def rotation_tables(samples: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """cos and sin of a_j + degree * pi / 180 for every sample j and degree, (m, 360) float32."""
-    degrees = np.arange(360).astype(np.float32) * np.float32(np.pi / 180.0)
-    phi = samples[:, :1].astype(np.float32) + degrees[None, :]
-    return np.cos(phi), np.sin(phi)
-
-
 class SSAOPass:
     """ao (H x W, float32) per conventions.ssao_reference."""
 
-    def __init__(self, launcher: Launcher, geometry: GeometryPass, size: tuple[int, int],
-                 samples: int) -> None:
-        self.launcher = launcher
-        self.geometry = geometry
-        self.size = size
-        width, height = size
-        device = launcher.device
+    readable: ClassVar[frozenset[str]] = frozenset({"ao"})
+
+    def __init__(self, session: Any, scene: PreparedScene, plan: Plan,
+                 passes: Mapping[str, Any]) -> None:
+        self.launcher = session.launcher
+        self.geometry = passes["geometry"]
+        self.size = width, height = plan.size
+        samples = plan.samples.ssao.shape[1]
+        device = session.device
         self.ao = wp.ones(height * width, dtype=float, device=device)
         self.cos_table = wp.zeros((samples, 360), dtype=float, device=device)
         self.sin_table = wp.zeros((samples, 360), dtype=float, device=device)
@@ -109,17 +106,19 @@ class SSAOPass:
 
     def run(self, plan: Plan, frame: Frame) -> None:
         """Obscurance of every pixel with this frame's samples."""
-        cos_table, sin_table = rotation_tables(frame.ssao)
+        cos_table, sin_table = ssao_directions(frame.ssao)
         self.cos_table.assign(cos_table)
         self.sin_table.assign(sin_table)
         self.alpha.assign(np.ascontiguousarray(frame.ssao[:, 1], np.float32))
-        radius = plan.ssao_radius
+        u = ssao_uniforms(plan.camera.view, plan.camera.proj_scale, plan.ssao_radius,
+                          plan.ssao_bias, plan.ssao_intensity)
         g = self.geometry
         width, height = self.size
         self.launcher.pixels(ssao, height, width, [
-            g.position, g.normal, width, height,
-            wp.vec4(*np.float32(plan.camera.view[2]).tolist()),
-            float(np.float32(radius * plan.camera.proj_scale)), float(np.float32(radius * radius)),
-            float(np.float32(SSAO_EPSILON * radius * radius)), float(np.float32(plan.ssao_bias)),
-            float(np.float32(plan.ssao_intensity)), self.cos_table, self.sin_table, self.alpha,
-            self.ao])
+            g.position, g.normal, width, height, wp.vec4(*u["view_z"]), u["radius_scale"],
+            u["radius2"], u["epsilon2"], u["bias"], u["intensity"], self.cos_table,
+            self.sin_table, self.alpha, self.ao])
+
+    def read(self, what: str) -> np.ndarray:
+        """The obscurance (H, W), top row first."""
+        return top_first(self.geometry.image(self.ao, 1))

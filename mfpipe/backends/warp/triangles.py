@@ -6,10 +6,10 @@ tests/test_agreement.py checks coverage, winners and depth against the GL backen
 * Vertex stage of mfpipe.conventions, float32, unfused as llvmpipe computes it:
   ``v = V p``; ``v.xy += coc (v.z + f)``; ``c = P v``; ``c.xy += o c.w``; a plain camera (the
   light's) is ``c = P p`` alone, which gives the same bits as V = I and no offsets.
-* Clipping as the draw module does it: against -w <= x, y <= w and 0 <= z <= w (reversed-Z
-  with GL_ZERO_TO_ONE: z = 0 is the far plane, z = w the near one) in the order +x, -x, +y,
-  -y, z >= 0, z <= w (Sutherland-Hodgman, each new vertex, clip position and world position alike,
-  interpolated from the end nearer to the plane); the polygon goes on as the fan
+* Clipping (clipping.py) as the draw module does it: against -w <= x, y <= w and 0 <= z <= w
+  (reversed-Z with GL_ZERO_TO_ONE: z = 0 is the far plane, z = w the near one) in the order
+  +x, -x, +y, -y, z >= 0, z <= w (Sutherland-Hodgman, each new vertex, clip position and world
+  position alike, interpolated from the end nearer to the plane); the polygon goes on as the fan
   (v[i-1], v[i], v[0]). llvmpipe has no guard band: triangles crossing the viewport's sides
   are clipped too.
 * Viewport: ``x_w = fma(x (1 / w), W/2, W/2)``, the same for y and ``z_w = fma(z (1 / w), 1,
@@ -26,9 +26,17 @@ tests/test_agreement.py checks coverage, winners and depth against the GL backen
 
 from __future__ import annotations
 
-from mfpipe.backends.warp.context import warp
+import warp as wp
 
-wp = warp()
+from mfpipe.backends.warp.clipping import (
+    Polygon,
+    Vertex,
+    clip_polygon,
+    clip_position,
+    outcode,
+    world_position,
+)
+
 wp.set_module_options({"enable_backward": False})
 
 SUBPIXEL = wp.constant(256)
@@ -37,15 +45,8 @@ SUB_BITS = wp.constant(3)
 """Low bits of a triangle's identity that number the pieces clipping cut it into (up to 7)."""
 MAX_FACES = 1 << 29
 """Faces a visibility key can name (32 bits less SUB_BITS)."""
-MAX_POLYGON = wp.constant(10)
-"""Vertices a triangle clipped by six planes can have (9), plus one to spare."""
-
-Polygon = wp.types.matrix(shape=(10, 8), dtype=wp.float32)
-"""A clipped polygon: per vertex clip x, y, z, w, world x, y, z, and 1 for an original vertex."""
 Windows = wp.types.matrix(shape=(10, 4), dtype=wp.float32)
 """Window x, y, z and 1/w of each polygon vertex."""
-Vertex = wp.types.vector(length=8, dtype=wp.float32)
-"""One row of a Polygon."""
 Planes = wp.types.matrix(shape=(4, 3), dtype=wp.float32)
 """Rows: the planes (a0, d/dx, d/dy) of 1/w and of world x/w, y/w, z/w (for the resolve)."""
 
@@ -108,32 +109,6 @@ def vertex(p: wp.vec3, camera: Camera) -> wp.vec4:
     c = camera.proj * v
     o = camera.ndc_offset
     return wp.vec4(c[0] + o[0] * c[3], c[1] + o[1] * c[3], c[2], c[3])
-
-
-@wp.func
-def plane_distance(c: wp.vec4, k: int) -> float:
-    """Signed distance of a clip-space point to plane k (+x, -x, +y, -y, z >= 0, z <= w)."""
-    if k == 0:
-        return c[3] - c[0]
-    if k == 1:
-        return c[0] + c[3]
-    if k == 2:
-        return c[3] - c[1]
-    if k == 3:
-        return c[1] + c[3]
-    if k == 4:
-        return c[2]
-    return c[3] - c[2]
-
-
-@wp.func
-def outcode(c: wp.vec4) -> int:
-    """Bit k set if the point is outside plane k."""
-    code = wp.int32(0)
-    for k in range(6):
-        if plane_distance(c, k) < 0.0:
-            code = code | (1 << k)
-    return code
 
 
 @wp.func
@@ -236,64 +211,6 @@ def store(a: wp.vec4, b: wp.vec4, c: wp.vec4, x: wp.vec3i, y: wp.vec3i, pa: wp.v
             plane(pb[1] * b[3], pa[1] * a[3], pc[1] * c[3], g, x0, y0),
             plane(pb[2] * b[3], pa[2] * a[3], pc[2] * c[3], g, x0, y0),
         )
-
-
-@wp.func
-def clip_position(v: Vertex) -> wp.vec4:
-    """The clip coordinates of a polygon row."""
-    return wp.vec4(v[0], v[1], v[2], v[3])
-
-
-@wp.func
-def world_position(v: Vertex) -> wp.vec3:
-    """The world position of a polygon row."""
-    return wp.vec3(v[4], v[5], v[6])
-
-
-@wp.func
-def clip_polygon(poly: Polygon, clipmask: int) -> tuple[Polygon, int]:
-    """Sutherland-Hodgman against the planes whose bits are set; (polygon, vertex count).
-
-    A count of 0 means the triangle is dropped (no area left, or a non-finite distance).
-    """
-    spare = Polygon()
-    n = wp.int32(3)
-    for k in range(6):
-        if (clipmask & (1 << k)) != 0 and n >= 3:
-            prev = poly[0]
-            d_prev = plane_distance(clip_position(prev), k)
-            if not wp.isfinite(d_prev):
-                return poly, 0
-            count = wp.int32(0)
-            for i in range(1, n + 1):
-                cur = poly[i % n]
-                d = plane_distance(clip_position(cur), k)
-                if not wp.isfinite(d):
-                    return poly, 0
-                crossing = d >= 0.0
-                if count + 2 > MAX_POLYGON:
-                    return poly, 0  # rounding made it non-convex beyond any real clip: drop
-                if d_prev >= 0.0:
-                    spare[count] = prev
-                    count += 1
-                    crossing = d < 0.0
-                if crossing:
-                    denom = d - d_prev
-                    if (d < 0.0 and -d < d_prev) or (d >= 0.0 and not (-d_prev < d)):
-                        made = cur + (d / denom) * (prev - cur)
-                    else:
-                        made = prev + (-d_prev / denom) * (cur - prev)
-                    made[7] = 0.0
-                    spare[count] = made
-                    count += 1
-                prev = cur
-                d_prev = d
-            for i in range(count):
-                poly[i] = spare[i]
-            n = count
-    if n < 3:
-        return poly, 0
-    return poly, n
 
 
 @wp.func
