@@ -1,4 +1,19 @@
-"""The backend contract: what the scheduler calls, what a backend must return."""
+"""The backend contract: what the scheduler calls, what a backend must return.
+
+``Backend`` declares every member a backend provides. ``PassTableBackend`` implements the
+lifecycle once, driven by the plan's pass list; a backend derived from it supplies a table of
+pass implementations and a few hooks. A new backend is then one folder and one entry point:
+
+* ``mfpipe/backends/<name>/__init__.py`` exporting the class;
+* ``backend.py``: a ``PassTableBackend`` subclass: ``name``, ``capabilities``, ``pass_table``,
+  ``unavailable_reason``, ``runs_on``, ``live_resources`` and the hooks ``start``,
+  ``check_size``, ``memory``, ``load``, ``upload``, ``stop``, ``sync``;
+* one module per pass (shadow, geometry/raster, ssao, shade, accumulate), each a class made as
+  ``Impl(session, scene, plan, passes)`` with ``readable``, ``run(plan, frame)`` (accumulate:
+  ``accumulate(weight, noise_base)``) and ``read(what)``, honouring mfpipe.conventions;
+* the entry point ``<name> = "mfpipe.backends.<name>:<Class>"`` in pyproject.toml's
+  ``[project.entry-points."mfpipe.backends"]``.
+"""
 
 from __future__ import annotations
 
@@ -26,7 +41,8 @@ class Backend(ABC):
 
     Lifecycle: ``open(scene, plan)`` once, then per frame ``render(frame, dirty)`` and
     ``accumulate(weight)``, ``read(...)`` when a caller asks, ``close()`` at the end (also by
-    leaving a ``with`` block). Images come back float32, top row first.
+    leaving a ``with`` block). Images come back float32, top row first. ``profile``,
+    ``pass_times`` and ``setup_times`` are plain attributes every backend has.
     """
 
     name: ClassVar[str]
