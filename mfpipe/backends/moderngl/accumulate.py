@@ -10,7 +10,7 @@ from typing import Any, ClassVar
 import moderngl
 import numpy as np
 
-from mfpipe.backends.moderngl.context import read_texture
+from mfpipe.backends.moderngl.context import Session, read_texture
 from mfpipe.contract import Plan, PreparedScene
 
 FORMATS = {"rgba8": ("f1", 8), "rgba16f": ("f2", 16), "rgba32f": ("f4", 32)}
@@ -22,7 +22,7 @@ class AccumulatePass:
 
     readable: ClassVar[frozenset[str]] = frozenset({"accumulated"})
 
-    def __init__(self, session: Any, scene: PreparedScene, plan: Plan,
+    def __init__(self, session: Session, scene: PreparedScene, plan: Plan,
                  passes: Mapping[str, Any]) -> None:
         res, size, fmt = session.res, plan.size, plan.accumulation_format
         self.ctx = res.ctx

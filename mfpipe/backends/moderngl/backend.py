@@ -3,10 +3,7 @@
 from __future__ import annotations
 
 import os
-from dataclasses import dataclass
 from typing import ClassVar
-
-import moderngl
 
 from mfpipe.backends.base import PassFactory, PassTableBackend
 from mfpipe.backends.memory import host_memory
@@ -15,6 +12,7 @@ from mfpipe.backends.moderngl.accumulate import AccumulatePass
 from mfpipe.backends.moderngl.context import (
     Limits,
     Resources,
+    Session,
     create_context,
     is_software,
     renderer,
@@ -42,15 +40,6 @@ def memory_need(scene: PreparedScene, plan: Plan) -> int:
     per_pixel = 16 + 4 + 16 + accumulation + (4 if plan.has("ssao") else 0)
     shadow = 4 * plan.shadow_map_size**2 if plan.has("shadow") else 0
     return width * height * per_pixel + shadow + scene.triangle_count * 3 * 12
-
-
-@dataclass
-class Session:
-    """The GL objects of one open(): every one made through res; the vertices once uploaded."""
-
-    res: Resources
-    limits: Limits
-    vertices: moderngl.Buffer | None = None
 
 
 class ModernGLBackend(PassTableBackend):

@@ -347,6 +347,16 @@ def read_texture(texture: moderngl.Texture) -> np.ndarray:
     return image / np.float32(255.0) if texture.dtype == "f1" else image
 
 
+@dataclass
+class Session:
+    """The GL objects of one open(): every one made through res; the vertices once uploaded
+    (what each pass implementation is made from)."""
+
+    res: Resources
+    limits: Limits
+    vertices: moderngl.Buffer | None = None
+
+
 def mat4(m: np.ndarray) -> bytes:
     """A 4x4 (row-major, any float) matrix as the column-major float32 bytes GLSL expects."""
     return np.ascontiguousarray(np.asarray(m, np.float32).T).tobytes()

@@ -8,7 +8,7 @@ from typing import Any, ClassVar
 import moderngl
 import numpy as np
 
-from mfpipe.backends.moderngl.context import mat4, read_texture
+from mfpipe.backends.moderngl.context import Session, mat4, read_texture
 from mfpipe.contract import Frame, Plan, PreparedScene
 from mfpipe.errors import BackendUnavailable
 
@@ -54,7 +54,7 @@ class GeometryPass:
 
     readable: ClassVar[frozenset[str]] = frozenset({"depth", "normal", "albedo"})
 
-    def __init__(self, session: Any, scene: PreparedScene, plan: Plan,
+    def __init__(self, session: Session, scene: PreparedScene, plan: Plan,
                  passes: Mapping[str, Any]) -> None:
         res, size = session.res, plan.size
         if scene.triangle_count > MAX_FACES:

@@ -8,7 +8,7 @@ from typing import Any, ClassVar
 import moderngl
 import numpy as np
 
-from mfpipe.backends.moderngl.context import mat4, read_texture
+from mfpipe.backends.moderngl.context import Session, mat4, read_texture
 from mfpipe.backends.moderngl.raster import FACE_ROW_BITS
 from mfpipe.contract import Frame, Plan, PreparedScene
 
@@ -18,7 +18,7 @@ class ShadePass:
 
     readable: ClassVar[frozenset[str]] = frozenset({"frame"})
 
-    def __init__(self, session: Any, scene: PreparedScene, plan: Plan,
+    def __init__(self, session: Session, scene: PreparedScene, plan: Plan,
                  passes: Mapping[str, Any]) -> None:
         res, size = session.res, plan.size
         geometry, ssao, shadow = passes["geometry"], passes.get("ssao"), passes.get("shadow")

@@ -8,7 +8,7 @@ from typing import Any, ClassVar
 import moderngl
 import numpy as np
 
-from mfpipe.backends.moderngl.context import mat4, read_texture
+from mfpipe.backends.moderngl.context import Session, mat4, read_texture
 from mfpipe.contract import Frame, Plan, PreparedScene
 
 
@@ -17,7 +17,7 @@ class ShadowPass:
 
     readable: ClassVar[frozenset[str]] = frozenset({"shadow_map"})
 
-    def __init__(self, session: Any, scene: PreparedScene, plan: Plan,
+    def __init__(self, session: Session, scene: PreparedScene, plan: Plan,
                  passes: Mapping[str, Any]) -> None:
         res = session.res
         self.ctx = res.ctx

@@ -8,7 +8,7 @@ from typing import Any, ClassVar
 import moderngl
 import numpy as np
 
-from mfpipe.backends.moderngl.context import read_texture
+from mfpipe.backends.moderngl.context import Session, read_texture
 from mfpipe.backends.moderngl.raster import FACE_ROW_BITS
 from mfpipe.contract import Frame, Plan, PreparedScene
 from mfpipe.conventions import ssao_directions, ssao_uniforms
@@ -27,7 +27,7 @@ class SSAOPass:
 
     readable: ClassVar[frozenset[str]] = frozenset({"ao"})
 
-    def __init__(self, session: Any, scene: PreparedScene, plan: Plan,
+    def __init__(self, session: Session, scene: PreparedScene, plan: Plan,
                  passes: Mapping[str, Any]) -> None:
         res, size, samples = session.res, plan.size, plan.samples.ssao.shape[1]
         self.ctx = res.ctx

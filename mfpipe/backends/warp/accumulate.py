@@ -17,6 +17,7 @@ import numpy as np
 import warp as wp
 
 from mfpipe.backends.warp.context import top_first
+from mfpipe.backends.warp.raster import Session
 from mfpipe.contract import Plan, PreparedScene
 
 wp.set_module_options({"enable_backward": False})
@@ -99,7 +100,7 @@ class AccumulatePass:
 
     readable: ClassVar[frozenset[str]] = frozenset({"accumulated"})
 
-    def __init__(self, session: Any, scene: PreparedScene, plan: Plan,
+    def __init__(self, session: Session, scene: PreparedScene, plan: Plan,
                  passes: Mapping[str, Any]) -> None:
         self.launcher = session.launcher
         self.shade = passes["shade"]

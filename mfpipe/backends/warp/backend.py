@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import gc
 import sys
-from dataclasses import dataclass
 from types import ModuleType
 from typing import ClassVar
 
@@ -22,7 +21,7 @@ from mfpipe.backends.warp.context import (
     unavailable_reason,
     warp,
 )
-from mfpipe.backends.warp.raster import GeometryPass, SceneArrays
+from mfpipe.backends.warp.raster import GeometryPass, SceneArrays, Session
 from mfpipe.backends.warp.shade import ShadePass
 from mfpipe.backends.warp.shadow import ShadowPass
 from mfpipe.backends.warp.ssao import SSAOPass
@@ -55,15 +54,6 @@ def memory_need(scene: PreparedScene, plan: Plan) -> int:
         rasters = 2
     faces = scene.triangle_count
     return need + faces * (36 + 12 + 12) + int(faces * raster.ROOM) * _TRIANGLE_BYTES * rasters
-
-
-@dataclass
-class Session:
-    """The device, its launcher (CPU threads) and, once uploaded, the scene's arrays."""
-
-    device: str
-    launcher: Launcher
-    scene: SceneArrays | None = None
 
 
 class WarpBackend(PassTableBackend):

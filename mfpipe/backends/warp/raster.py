@@ -22,6 +22,7 @@ triangles (the ground) do not serialise.
 from __future__ import annotations
 
 from collections.abc import Mapping
+from dataclasses import dataclass
 from functools import partial
 from typing import Any, ClassVar
 
@@ -185,6 +186,16 @@ class SceneArrays:
                                device=device)
 
 
+@dataclass
+class Session:
+    """The device of one open(), its launcher (CPU threads) and, once uploaded, the scene's
+    arrays (what each pass implementation is made from)."""
+
+    device: str
+    launcher: Launcher
+    scene: SceneArrays | None = None
+
+
 class Rasterizer:
     """A visibility buffer (or, depth_only, a depth map) of one target size and the
     per-triangle arrays that fill it."""
@@ -281,7 +292,7 @@ class GeometryPass:
 
     readable: ClassVar[frozenset[str]] = frozenset({"depth", "normal", "albedo"})
 
-    def __init__(self, session: Any, scene: PreparedScene, plan: Plan,
+    def __init__(self, session: Session, scene: PreparedScene, plan: Plan,
                  passes: Mapping[str, Any]) -> None:
         self.launcher = launcher = session.launcher
         self.scene = session.scene

@@ -18,7 +18,7 @@ import numpy as np
 import warp as wp
 
 from mfpipe.backends.warp.context import top_first
-from mfpipe.backends.warp.raster import mat44
+from mfpipe.backends.warp.raster import Session, mat44
 from mfpipe.backends.warp.triangles import bits_float
 from mfpipe.contract import Frame, Plan, PreparedScene
 
@@ -81,7 +81,7 @@ class ShadePass:
 
     readable: ClassVar[frozenset[str]] = frozenset({"frame"})
 
-    def __init__(self, session: Any, scene: PreparedScene, plan: Plan,
+    def __init__(self, session: Session, scene: PreparedScene, plan: Plan,
                  passes: Mapping[str, Any]) -> None:
         self.launcher = session.launcher
         self.geometry = passes["geometry"]

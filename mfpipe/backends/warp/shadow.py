@@ -7,7 +7,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from mfpipe.backends.warp.raster import Rasterizer
+from mfpipe.backends.warp.raster import Rasterizer, Session
 from mfpipe.contract import Frame, Plan, PreparedScene
 
 
@@ -20,7 +20,7 @@ class ShadowPass:
 
     readable: ClassVar[frozenset[str]] = frozenset({"shadow_map"})
 
-    def __init__(self, session: Any, scene: PreparedScene, plan: Plan,
+    def __init__(self, session: Session, scene: PreparedScene, plan: Plan,
                  passes: Mapping[str, Any]) -> None:
         self.size = size = plan.shadow_map_size
         self.raster = Rasterizer(session.launcher, session.scene.corners, (size, size),

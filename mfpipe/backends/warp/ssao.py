@@ -23,6 +23,7 @@ import numpy as np
 import warp as wp
 
 from mfpipe.backends.warp.context import top_first
+from mfpipe.backends.warp.raster import Session
 from mfpipe.contract import Frame, Plan, PreparedScene
 from mfpipe.conventions import ssao_directions, ssao_uniforms
 
@@ -92,7 +93,7 @@ class SSAOPass:
 
     readable: ClassVar[frozenset[str]] = frozenset({"ao"})
 
-    def __init__(self, session: Any, scene: PreparedScene, plan: Plan,
+    def __init__(self, session: Session, scene: PreparedScene, plan: Plan,
                  passes: Mapping[str, Any]) -> None:
         self.launcher = session.launcher
         self.geometry = passes["geometry"]
