@@ -7,8 +7,9 @@ mfpipe's (besides mfpipe.conventions, the per-pixel formulas both backends imple
 
 from __future__ import annotations
 
-from collections.abc import Iterable
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -131,6 +132,8 @@ class Plan:
     ssao_bias: float = 0.0
     ssao_intensity: float = 0.0
     notes: tuple[str, ...] = field(default_factory=tuple)
+    uniforms: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
+    """Per-pass uniforms the fields above do not name (a new effect's), by pass name."""
 
     def has(self, name: str) -> bool:
         """Whether the plan contains the pass."""

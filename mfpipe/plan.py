@@ -139,10 +139,12 @@ def make_plan(pipeline: Pipeline, scene: PreparedScene) -> Plan:
     samples = _still_samples(n, light.direction)
     for rule, effect in active:
         samples = dataclasses.replace(samples, **rule.samples(effect, ctx, samples))
-    uniforms: dict[str, object] = {}
+    fields: dict[str, object] = {}
+    uniforms: dict[str, dict] = {}
     for rule, effect in active:
         contributed = rule.uniforms(effect, ctx, samples)
-        uniforms.update(contributed.fields)
+        fields.update(contributed.fields)
+        uniforms.update(contributed.passes)
         notes.extend(contributed.notes)
     return Plan(
         size=pipeline.output.size,
@@ -158,5 +160,6 @@ def make_plan(pipeline: Pipeline, scene: PreparedScene) -> Plan:
         light_ambient=light.ambient,
         background=scene.background,
         notes=tuple(notes),
-        **uniforms,
+        uniforms=uniforms,
+        **fields,
     )

@@ -9,7 +9,7 @@ import pytest
 
 from mfpipe import load, metrics, references
 from mfpipe.accuracy import accuracy, stacks, write_report
-from tests.conftest import boxes_pipeline
+from tests.helpers import boxes_pipeline
 
 BOXES = [
     {"x": 0, "y": 0, "width": 1, "depth": 1, "height": 2, "color": "#d95f02"},

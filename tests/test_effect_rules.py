@@ -159,6 +159,8 @@ def test_every_schema_effect_type_has_exactly_one_rule() -> None:
     assert [rule.schema for rule in effects.RULES] == list(union)
     assert sorted(effects.BY_TYPE) == sorted(m.model_fields["type"].default for m in union)
     assert len(effects.BY_TYPE) == len(effects.RULES)
+    for rule in effects.RULES:  # the rule of type T is mfpipe.effects.T.RULE
+        assert type(rule).__module__ == f"mfpipe.effects.{rule.type}"
 
 
 def test_each_stream_and_pass_belongs_to_one_rule() -> None:
@@ -206,7 +208,9 @@ def test_a_rule_returns_only_sample_streams_and_plan_fields(rule: effects.Effect
     assert all(len(a) == 32 and a.dtype == np.float64 for a in given.values())
     uniforms = rule.uniforms(effect, ctx, dataclasses.replace(still, **given))
     defaults = {f.name for f in dataclasses.fields(Plan) if f.default is not dataclasses.MISSING}
-    assert set(uniforms.fields) <= defaults
+    assert set(uniforms.fields) <= defaults - {"uniforms", "notes"}
+    own = {p.name for p in (*rule.passes_before, *rule.passes_after)}
+    assert set(uniforms.passes) <= own
 
 
 def test_still_effects_vary_nothing_and_say_why() -> None:

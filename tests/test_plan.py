@@ -10,7 +10,7 @@ import pytest
 from mfpipe import load
 from mfpipe.plan import make_plan
 from mfpipe.prepare import prepare_scene
-from tests.conftest import boxes_pipeline
+from tests.helpers import boxes_pipeline
 
 BOXES = [{"x": 0, "y": 0, "width": 1, "depth": 1, "height": 2}]
 

@@ -1,26 +1,24 @@
-"""The effect rules: one module per effect, and the registry the planner and the studies read.
+"""The effect rules: one module per effect type, found through the schema's Effect union.
 
-A new effect is one module here (its rule) plus its entry in RULES; see base.EffectRule.
+The rule of effect type T is ``RULE`` in module ``mfpipe.effects.T``; RULES holds them in the
+order of the union (mfpipe.schemas.effects.Effect), which is the planning order. A new effect is
+its schema model in that union plus its rule module here; see base.EffectRule.
 """
 
 from __future__ import annotations
 
-from typing import Any
+from importlib import import_module
+from typing import Any, get_args
 
-from mfpipe.effects.antialiasing import AntiAliasingRule
 from mfpipe.effects.base import KERNEL_SWEEP, Context, EffectRule, Sweep, Uniforms
-from mfpipe.effects.depth_of_field import DepthOfFieldRule
-from mfpipe.effects.soft_shadows import SoftShadowsRule
-from mfpipe.effects.ssao import SSAORule
-from mfpipe.schemas import Pipeline
+from mfpipe.schemas import Effect, Pipeline
 
-RULES: tuple[EffectRule, ...] = (
-    AntiAliasingRule(),
-    DepthOfFieldRule(),
-    SSAORule(),
-    SoftShadowsRule(),
+SCHEMAS: tuple[type, ...] = get_args(get_args(Effect)[0])
+"""The effect models of the pipeline schema, in the union's order."""
+RULES: tuple[EffectRule, ...] = tuple(
+    import_module(f"{__name__}.{model.model_fields['type'].default}").RULE for model in SCHEMAS
 )
-"""Every effect's rule, in planning order (the schema's Effect union has one type per rule)."""
+"""Every effect's rule, in planning order."""
 BY_TYPE: dict[str, EffectRule] = {rule.type: rule for rule in RULES}
 
 
@@ -44,6 +42,7 @@ __all__ = [
     "BY_TYPE",
     "KERNEL_SWEEP",
     "RULES",
+    "SCHEMAS",
     "Context",
     "EffectRule",
     "Sweep",

@@ -32,3 +32,7 @@ class AntiAliasingRule(EffectRule):
         k = effect.kernel
         offsets = 2.0 * square_kernel(k.type, ctx.frames, k.seed, k.order, STREAM)
         return {"ndc_offset": offsets / np.array(ctx.pipeline.output.size, np.float64)}
+
+
+RULE = AntiAliasingRule()
+"""This module's rule (the registry finds it by the effect's type)."""

@@ -40,9 +40,13 @@ class Context:
 
 @dataclass(frozen=True)
 class Uniforms:
-    """What a rule puts into the Plan besides samples: Plan fields and notes."""
+    """What a rule puts into the Plan besides samples: Plan fields, per-pass uniforms, notes."""
 
     fields: dict[str, Any] = field(default_factory=dict)
+    """Named Plan fields (shadow_map_size, ssao_radius, ...), which the backends read."""
+    passes: dict[str, dict[str, Any]] = field(default_factory=dict)
+    """Uniforms of its passes that the Plan has no field for, by pass name (Plan.uniforms):
+    a new effect needs no new Plan field."""
     notes: tuple[str, ...] = ()
 
 

@@ -35,3 +35,7 @@ class DepthOfFieldRule(EffectRule):
             return {}
         k = effect.kernel
         return {"coc": effect.coc * disc_kernel(k.type, ctx.frames, k.seed, k.order, STREAM)}
+
+
+RULE = DepthOfFieldRule()
+"""This module's rule (the registry finds it by the effect's type)."""

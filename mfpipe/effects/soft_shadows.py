@@ -109,4 +109,8 @@ class SoftShadowsRule(EffectRule):
                 f"world units: with {effect.map_size} texels over this scene, lower would let "
                 "flat ground shadow itself (acne)",
             )
-        return Uniforms({"shadow_map_size": effect.map_size, "shadow_bias": bias}, notes)
+        return Uniforms({"shadow_map_size": effect.map_size, "shadow_bias": bias}, notes=notes)
+
+
+RULE = SoftShadowsRule()
+"""This module's rule (the registry finds it by the effect's type)."""

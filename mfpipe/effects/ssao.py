@@ -47,3 +47,7 @@ class SSAORule(EffectRule):
             "ssao_intensity": effect.intensity,
         }
         return Uniforms(fields)
+
+
+RULE = SSAORule()
+"""This module's rule (the registry finds it by the effect's type)."""
