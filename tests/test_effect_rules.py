@@ -246,6 +246,30 @@ def test_plans_from_rules_equal_the_old_plans(case: str) -> None:
     assert digest(plan_of(cases()[case])) == OLD_PLANS[case]
 
 
+def test_a_new_rule_plans_without_planner_changes(monkeypatch: pytest.MonkeyPatch) -> None:
+    """A rule with its own screen-space pass, stream-free, with per-pass uniforms: make_plan
+    places the pass after geometry, shading reads it, its uniforms land in Plan.uniforms."""
+    from mfpipe.contract import Pass
+    from mfpipe.schemas import SSAO
+
+    class ProbeRule(effects.EffectRule):
+        schema = SSAO  # stands in for a new schema type
+        passes_after = (Pass("probe", (), ("geometry",), ("probe",), "a new pass"),)
+        reruns = ("probe",)
+
+        def uniforms(self, effect, ctx, samples):
+            return effects.Uniforms(passes={"probe": {"radius": effect.radius}}, notes=("probe",))
+
+    rules = tuple(ProbeRule() if r.type == "ssao" else r for r in effects.RULES)
+    monkeypatch.setattr(effects, "RULES", rules)
+    data = {**edge_pipeline("nothing"), "effects": [{"type": "ssao", "radius": 0.5}]}
+    plan = plan_of({**data, "effects": [*data["effects"], {"type": "antialiasing"}]})
+    assert [p.name for p in plan.passes] == ["geometry", "probe", "shade", "accumulate"]
+    assert plan.passes[2].reads == ("geometry", "probe")
+    assert plan.uniforms == {"probe": {"radius": 0.5}} and "probe" in plan.notes
+    assert plan.dirty(1) == {"geometry", "probe", "shade", "accumulate"}
+
+
 def test_kernel_names_are_defined_once() -> None:
     """The schema's literal is the kernel vocabulary: kernels make each name in both shapes,
     and the accuracy study sweeps exactly those."""
