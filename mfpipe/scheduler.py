@@ -84,7 +84,7 @@ class Renderer:
             self.backend.close()
             raise
         self.setup_times["open"] = time.perf_counter() - started
-        backend_times = getattr(self.backend, "setup_times", {})  # e.g. warp's kernel compile
+        backend_times = self.backend.setup_times  # e.g. warp's kernel compile
         self.setup_times.update({f"open:{k}": v for k, v in backend_times.items()})
 
     @property

@@ -10,10 +10,7 @@ from __future__ import annotations
 
 import pytest
 
-from tests.helpers import backends_under_test, boxes_pipeline, ground_hits, require_available
-
-__all__ = ["boxes_pipeline", "ground_hits"]
-"""Re-exported for the test files that still import them from here (use tests.helpers)."""
+from tests.helpers import backends_under_test, boxes_pipeline, require_available
 
 BACKENDS = backends_under_test()
 

@@ -10,7 +10,7 @@ from matplotlib.image import imread
 
 import mfpipe
 from mfpipe.imageio import read_image
-from tests.conftest import boxes_pipeline
+from tests.helpers import boxes_pipeline
 
 BOX = {"x": 0, "y": 0, "width": 1, "depth": 1, "height": 2}
 

@@ -13,7 +13,7 @@ from mfpipe.conventions import noise_base
 from mfpipe.plan import make_plan
 from mfpipe.prepare import prepare_scene
 from mfpipe.schemas import Pipeline
-from tests.conftest import boxes_pipeline
+from tests.helpers import boxes_pipeline
 
 STATUS = {s.name: s for s in backends.status()}
 EFFECTS = [{"type": "antialiasing"}, {"type": "ssao", "samples_per_frame": 4},

@@ -17,7 +17,7 @@ import yaml
 from mfpipe import BackendUnavailable, backends
 from mfpipe.cli import main
 from mfpipe.scheduler import Renderer
-from tests.conftest import boxes_pipeline
+from tests.helpers import boxes_pipeline
 
 ROOT = Path(__file__).parent.parent
 BOX = {"x": 0, "y": 0, "width": 1, "depth": 1, "height": 1}

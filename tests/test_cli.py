@@ -11,7 +11,7 @@ import yaml
 
 from mfpipe.cli import main
 from mfpipe.schemas import json_schema_text
-from tests.conftest import boxes_pipeline
+from tests.helpers import boxes_pipeline
 
 BOX = {"x": 0, "y": 0, "width": 1, "depth": 1, "height": 1}
 

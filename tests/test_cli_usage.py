@@ -13,7 +13,7 @@ import yaml
 import mfpipe
 from mfpipe.cli import main
 from mfpipe.imageio import read_image
-from tests.conftest import boxes_pipeline
+from tests.helpers import boxes_pipeline
 
 BOX = {"x": 0, "y": 0, "width": 1, "depth": 1, "height": 1}
 

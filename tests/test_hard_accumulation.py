@@ -22,7 +22,7 @@ from mfpipe.plan import (
 from mfpipe.prepare import prepare_scene
 from mfpipe.schemas import Pipeline
 from mfpipe.srgb import srgb_to_linear
-from tests.conftest import boxes_pipeline
+from tests.helpers import boxes_pipeline
 
 LOW, HIGH = 0.5, 0.59
 """Linear levels of the low-contrast scenes: IF - acc never exceeds 0.09 (+ half a step)."""

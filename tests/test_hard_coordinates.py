@@ -19,7 +19,7 @@ from mfpipe.contract import PreparedScene
 from mfpipe.plan import make_plan
 from mfpipe.prepare import prepare_scene
 from mfpipe.schemas import Pipeline
-from tests.conftest import boxes_pipeline
+from tests.helpers import boxes_pipeline
 
 BOXES = [
     {"x": 0, "y": 0, "width": 1, "depth": 1, "height": 2, "color": "#d95f02"},

@@ -16,7 +16,7 @@ import pytest
 
 import mfpipe
 from mfpipe.srgb import srgb_to_linear
-from tests.conftest import boxes_pipeline
+from tests.helpers import boxes_pipeline
 
 SIZE = (64, 48)
 FRAMES = 16

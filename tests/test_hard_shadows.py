@@ -17,9 +17,9 @@ import numpy as np
 import pytest
 
 import mfpipe
-from mfpipe import plan as planner
+from mfpipe.effects import soft_shadows as planner
 from mfpipe.srgb import srgb_to_linear
-from tests.conftest import boxes_pipeline, ground_hits
+from tests.helpers import boxes_pipeline, ground_hits
 
 SIZE = (96, 72)
 GROUND = "#d0d0d0"

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 import mfpipe
-from tests.conftest import boxes_pipeline, ground_hits
+from tests.helpers import boxes_pipeline, ground_hits
 
 SIZE = (64, 48)
 FRAMES = 4

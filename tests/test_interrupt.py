@@ -19,7 +19,7 @@ import yaml
 
 from mfpipe.imageio import read_image
 from mfpipe.scheduler import Renderer
-from tests.conftest import boxes_pipeline
+from tests.helpers import boxes_pipeline
 
 FRAMES = 20_000
 """Far more than can be rendered before the signal arrives (seconds of work at 32x24)."""

@@ -12,7 +12,7 @@ from mfpipe import BackendUnavailable, backends
 from mfpipe.plan import make_plan
 from mfpipe.prepare import prepare_scene
 from mfpipe.schemas import Pipeline
-from tests.conftest import boxes_pipeline
+from tests.helpers import boxes_pipeline
 
 moderngl_backend = pytest.importorskip("mfpipe.backends.moderngl")
 context = pytest.importorskip("mfpipe.backends.moderngl.context")

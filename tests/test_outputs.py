@@ -16,7 +16,7 @@ from mfpipe.errors import OutputError
 from mfpipe.imageio import atomic_path, read_image, write_image
 from mfpipe.render_file import render_to_file, stage_path, strip_path
 from mfpipe.scheduler import Renderer
-from tests.conftest import boxes_pipeline
+from tests.helpers import boxes_pipeline
 
 BOX = {"x": 0, "y": 0, "width": 1, "depth": 1, "height": 1, "color": "#1b9e77"}
 FAST = next((s.name for s in backends.status() if s.available), "moderngl")

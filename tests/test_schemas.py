@@ -8,7 +8,7 @@ import pytest
 
 from mfpipe import PipelineError, load
 from mfpipe.schemas import Pipeline, json_schema_text
-from tests.conftest import boxes_pipeline
+from tests.helpers import boxes_pipeline
 
 BOX = {"x": 0, "y": 0, "width": 1, "depth": 1, "height": 1}
 SCHEMA_FILE = Path(__file__).parent.parent / "mfpipe" / "schemas" / "pipeline.schema.json"

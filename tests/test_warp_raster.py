@@ -35,7 +35,7 @@ def test_warp_allocates_only_the_planned_passes(warp_backend: type) -> None:
     renderer = warp_backend()
     renderer.open(scene, plan)
     try:
-        assert renderer.ssao is None and renderer.shadow is None
+        assert set(renderer.passes.by_name) == {"geometry", "shade", "accumulate"}
         assert {"compile:raster", "compile:shade", "compile:accumulate"} <= set(
             renderer.setup_times)
         assert "compile:ssao" not in renderer.setup_times
@@ -45,7 +45,7 @@ def test_warp_allocates_only_the_planned_passes(warp_backend: type) -> None:
     finally:
         renderer.close()
     renderer.close()
-    assert renderer.geometry is None and renderer.launcher is None
+    assert renderer.passes is None and renderer.launcher is None
     with pytest.raises(RuntimeError, match="not open"):
         renderer.render(plan.samples.frame(0), plan.dirty(0))
 
@@ -57,4 +57,4 @@ def test_warp_open_failure_leaves_nothing_allocated(warp_backend: type) -> None:
     renderer = warp_backend()
     with pytest.raises(BackendUnavailable, match="exceeds"):
         renderer.open(scene, plan)
-    assert renderer.launcher is None and renderer.geometry is None
+    assert renderer.launcher is None and renderer.passes is None

@@ -215,14 +215,6 @@ class PassTableBackend(Backend):
         """The implementations of the plan's passes; None if closed."""
         self._frame = 0
 
-    def __getattr__(self, name: str) -> Any:
-        """A pass of the table by its name (backend.ssao: None when the plan has none), as
-        the backends offered before the pass table; new code reads backend.passes."""
-        if name in type(self).pass_table:
-            passes = self.__dict__.get("passes")
-            return None if passes is None else passes.get(name)
-        raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
-
     # the hooks a backend supplies
 
     @abstractmethod
