@@ -183,3 +183,18 @@ def test_importing_the_backends_starts_nothing() -> None:
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                           timeout=120)
     assert done.returncode == 0, done.stderr
+
+
+def test_each_backend_implements_every_pass_the_planner_can_plan() -> None:
+    """A backend's pass table is found from its package's modules (each class naming its
+    pass in pass_name): it holds every pass of every effect rule and the core passes, with a
+    memory estimate for each, so a new pass is one module per backend and no table entry."""
+    from mfpipe.backends import _registered
+    from mfpipe.effects import RULES
+
+    planned = {"geometry", "shade", "accumulate"}
+    planned |= {p.name for rule in RULES for p in (*rule.passes_before, *rule.passes_after)}
+    for name, entry in _registered().items():
+        table = entry.load().pass_table
+        assert set(table) == planned, name
+        assert all(callable(getattr(impl, "memory", None)) for impl in table.values()), name

@@ -5,11 +5,13 @@ lifecycle once, driven by the plan's pass list; a backend derived from it suppli
 pass implementations and a few hooks. A new backend is then one folder and one entry point:
 
 * ``mfpipe/backends/<name>/__init__.py`` exporting the class;
-* ``backend.py``: a ``PassTableBackend`` subclass: ``name``, ``capabilities``, ``pass_table``,
+* ``backend.py``: a ``PassTableBackend`` subclass: ``name``, ``capabilities``, ``pass_table``
+  (``find_passes`` of its package),
   ``unavailable_reason``, ``runs_on``, ``live_resources`` and the hooks ``start``,
   ``check_size``, ``memory``, ``load``, ``upload``, ``stop``, ``sync``;
 * one module per pass (shadow, geometry/raster, ssao, shade, accumulate), each a class made as
-  ``Impl(session, scene, plan, passes)`` with ``readable``, ``run(plan, frame)`` (accumulate:
+  ``Impl(session, scene, plan, passes)`` with ``pass_name``, ``readable``, ``memory(scene,
+  plan)``, ``run(plan, frame)`` (accumulate:
   ``accumulate(weight, noise_base)``) and ``read(what)``, honouring mfpipe.conventions;
 * the entry point ``<name> = "mfpipe.backends.<name>:<Class>"`` in pyproject.toml's
   ``[project.entry-points."mfpipe.backends"]``.
@@ -17,6 +19,8 @@ pass implementations and a few hooks. A new backend is then one folder and one e
 
 from __future__ import annotations
 
+import importlib
+import pkgutil
 import time
 from abc import ABC, abstractmethod
 from collections import defaultdict
@@ -167,6 +171,27 @@ class AccumulateImpl(PassImpl, Protocol):
 PassFactory = Callable[[Any, PreparedScene, Plan, Mapping[str, Any]], PassImpl]
 """Makes a pass's implementation from the backend's session, the scene, the plan and the
 implementations of the passes before it (by name)."""
+
+
+def find_passes(package: str) -> dict[str, PassFactory]:
+    """A backend package's pass implementations by pass name: each class of its modules that
+    names the pass it implements in ``pass_name`` (a new pass is a new module, no table entry).
+    Each also gives ``memory(scene, plan)``, the bytes open() allocates for it."""
+    table: dict[str, PassFactory] = {}
+    for info in pkgutil.iter_modules(importlib.import_module(package).__path__):
+        module = importlib.import_module(f"{package}.{info.name}")
+        for value in vars(module).values():
+            name = getattr(value, "pass_name", None)
+            if isinstance(value, type) and value.__module__ == module.__name__ and name:
+                if name in table:
+                    raise TypeError(f"{package}: two implementations of pass {name!r}")
+                table[name] = value
+    return table
+
+
+def passes_memory(table: Mapping[str, Any], scene: PreparedScene, plan: Plan) -> int:
+    """Bytes the implementations of the plan's passes allocate (each pass's own estimate)."""
+    return sum(int(table[step.name].memory(scene, plan)) for step in plan.passes)
 
 
 class Passes:

@@ -15,12 +15,21 @@ from mfpipe.contract import Plan, PreparedScene
 
 FORMATS = {"rgba8": ("f1", 8), "rgba16f": ("f2", 16), "rgba32f": ("f4", 32)}
 """Accumulation format -> (moderngl dtype, the shader's FORMAT)."""
+TARGET_BYTES = {"rgba32f": 16, "rgba16f": 8, "rgba8": 4}
+"""Bytes per pixel of one accumulation target."""
 
 
 class AccumulatePass:
     """Reads the previous target and the IF, writes the other target, then swaps (no blending)."""
 
     readable: ClassVar[frozenset[str]] = frozenset({"accumulated"})
+    pass_name: ClassVar[str] = "accumulate"
+
+    @staticmethod
+    def memory(scene: PreparedScene, plan: Plan) -> int:
+        """Bytes of the two targets (and the two rgba32f residuals of the compensated sum)."""
+        return plan.size[0] * plan.size[1] * (2 * TARGET_BYTES[plan.accumulation_format]
+                                        + (2 * 16 if plan.accumulation_format == "rgba32f" else 0))
 
     def __init__(self, session: Session, scene: PreparedScene, plan: Plan,
                  passes: Mapping[str, Any]) -> None:

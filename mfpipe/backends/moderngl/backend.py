@@ -3,12 +3,12 @@
 from __future__ import annotations
 
 import os
+from collections.abc import Mapping
 from typing import ClassVar
 
-from mfpipe.backends.base import PassFactory, PassTableBackend
+from mfpipe.backends.base import PassFactory, PassTableBackend, find_passes, passes_memory
 from mfpipe.backends.memory import host_memory
 from mfpipe.backends.moderngl import internals
-from mfpipe.backends.moderngl.accumulate import AccumulatePass
 from mfpipe.backends.moderngl.context import (
     Limits,
     Resources,
@@ -19,27 +19,17 @@ from mfpipe.backends.moderngl.context import (
     shared_context,
     unavailable_reason,
 )
-from mfpipe.backends.moderngl.raster import GeometryPass, vertex_data
-from mfpipe.backends.moderngl.shade import ShadePass
-from mfpipe.backends.moderngl.shadow import ShadowPass
-from mfpipe.backends.moderngl.ssao import SSAOPass
+from mfpipe.backends.moderngl.raster import vertex_data
 from mfpipe.contract import Frame, Plan, PreparedScene
 
-_TARGET_BYTES = {"rgba32f": 16, "rgba16f": 8, "rgba8": 4}
-"""Bytes per pixel of one accumulation target."""
+PASSES = find_passes("mfpipe.backends.moderngl")
+"""The pass implementations of this package, by pass name (a new pass is a new module)."""
 
 
 def memory_need(scene: PreparedScene, plan: Plan) -> int:
-    """Bytes of the textures and vertices open() allocates for plan: the G-buffer (position,
-    depth), the frame, two accumulation targets (and two residuals for rgba32f), AO, the
-    shadow map and the vertex buffer."""
-    width, height = plan.size
-    accumulation = 2 * _TARGET_BYTES[plan.accumulation_format]
-    if plan.accumulation_format == "rgba32f":
-        accumulation += 2 * 16
-    per_pixel = 16 + 4 + 16 + accumulation + (4 if plan.has("ssao") else 0)
-    shadow = 4 * plan.shadow_map_size**2 if plan.has("shadow") else 0
-    return width * height * per_pixel + shadow + scene.triangle_count * 3 * 12
+    """Bytes of the textures and vertices open() allocates for plan: each planned pass's own
+    (G-buffer, AO, frame, accumulation, shadow map) and the vertex buffer."""
+    return passes_memory(PASSES, scene, plan) + scene.triangle_count * 3 * 12
 
 
 class ModernGLBackend(PassTableBackend):
@@ -50,10 +40,7 @@ class ModernGLBackend(PassTableBackend):
     capabilities: ClassVar[frozenset[str]] = frozenset(
         {"rgba8", "rgba16f", "rgba32f", "stochastic"}
     )
-    pass_table: ClassVar[dict[str, PassFactory]] = {
-        "shadow": ShadowPass, "geometry": GeometryPass, "ssao": SSAOPass, "shade": ShadePass,
-        "accumulate": AccumulatePass,
-    }
+    pass_table: ClassVar[Mapping[str, PassFactory]] = PASSES
 
     def __init__(self, device: str | None = None) -> None:
         super().__init__(device)

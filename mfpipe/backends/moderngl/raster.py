@@ -53,6 +53,12 @@ class GeometryPass:
     # bytes per pixel instead of 52, most of its cost on a software rasterizer.
 
     readable: ClassVar[frozenset[str]] = frozenset({"depth", "normal", "albedo"})
+    pass_name: ClassVar[str] = "geometry"
+
+    @staticmethod
+    def memory(scene: PreparedScene, plan: Plan) -> int:
+        """Bytes per pixel of the position target and the float32 depth."""
+        return plan.size[0] * plan.size[1] * (16 + 4)
 
     def __init__(self, session: Session, scene: PreparedScene, plan: Plan,
                  passes: Mapping[str, Any]) -> None:

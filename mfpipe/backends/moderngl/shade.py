@@ -17,6 +17,12 @@ class ShadePass:
     """IF = albedo * (ambient * ao + intensity * max(n.l, 0) * s), background where uncovered."""
 
     readable: ClassVar[frozenset[str]] = frozenset({"frame"})
+    pass_name: ClassVar[str] = "shade"
+
+    @staticmethod
+    def memory(scene: PreparedScene, plan: Plan) -> int:
+        """Bytes of the rgba32f frame."""
+        return plan.size[0] * plan.size[1] * 16
 
     def __init__(self, session: Session, scene: PreparedScene, plan: Plan,
                  passes: Mapping[str, Any]) -> None:

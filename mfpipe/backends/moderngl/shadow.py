@@ -16,6 +16,12 @@ class ShadowPass:
     """A float32 depth map rasterized like the geometry pass (GREATER, culled), no offsets."""
 
     readable: ClassVar[frozenset[str]] = frozenset({"shadow_map"})
+    pass_name: ClassVar[str] = "shadow"
+
+    @staticmethod
+    def memory(scene: PreparedScene, plan: Plan) -> int:
+        """Bytes of the float32 depth map."""
+        return 4 * plan.shadow_map_size**2
 
     def __init__(self, session: Session, scene: PreparedScene, plan: Plan,
                  passes: Mapping[str, Any]) -> None:

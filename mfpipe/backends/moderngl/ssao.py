@@ -26,6 +26,12 @@ class SSAOPass:
     """ao (H x W, float32) per conventions.ssao_reference; M is compiled into the shader."""
 
     readable: ClassVar[frozenset[str]] = frozenset({"ao"})
+    pass_name: ClassVar[str] = "ssao"
+
+    @staticmethod
+    def memory(scene: PreparedScene, plan: Plan) -> int:
+        """Bytes of the float32 AO target."""
+        return plan.size[0] * plan.size[1] * 4
 
     def __init__(self, session: Session, scene: PreparedScene, plan: Plan,
                  passes: Mapping[str, Any]) -> None:

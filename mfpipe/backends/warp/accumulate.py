@@ -20,6 +20,8 @@ from mfpipe.backends.warp.context import top_first
 from mfpipe.backends.warp.raster import Session
 from mfpipe.contract import Plan, PreparedScene
 
+ACC_BYTES = {"rgba32f": 32, "rgba16f": 8, "rgba8": 4}
+"""Accumulation bytes per pixel (rgba32f: the sum and its rounding residual)."""
 wp.set_module_options({"enable_backward": False})
 
 UNORM8 = wp.constant(float(np.float32(1.0 / 255.0)))
@@ -99,6 +101,14 @@ class AccumulatePass:
     """The multi-frame in its storage format, cleared to 0 when opened."""
 
     readable: ClassVar[frozenset[str]] = frozenset({"accumulated"})
+    pass_name: ClassVar[str] = "accumulate"
+    kernels: ClassVar[tuple[str, ...]] = ("accumulate",)
+    """The modules (of this backend) whose kernels the pass launches."""
+
+    @staticmethod
+    def memory(scene: PreparedScene, plan: Plan) -> int:
+        """Bytes of the accumulation (rgba32f: the sum and its rounding residual)."""
+        return plan.size[0] * plan.size[1] * ACC_BYTES.get(plan.accumulation_format, 16)
 
     def __init__(self, session: Session, scene: PreparedScene, plan: Plan,
                  passes: Mapping[str, Any]) -> None:

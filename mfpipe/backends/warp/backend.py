@@ -3,13 +3,12 @@
 from __future__ import annotations
 
 import gc
+import importlib
 import sys
-from types import ModuleType
+from collections.abc import Mapping
 from typing import ClassVar
 
-from mfpipe.backends.base import PassFactory, PassTableBackend
-from mfpipe.backends.warp import accumulate, raster, shade, ssao, triangles
-from mfpipe.backends.warp.accumulate import AccumulatePass
+from mfpipe.backends.base import PassFactory, PassTableBackend, find_passes, passes_memory
 from mfpipe.backends.warp.context import (
     STARTUP,
     Launcher,
@@ -21,39 +20,19 @@ from mfpipe.backends.warp.context import (
     unavailable_reason,
     warp,
 )
-from mfpipe.backends.warp.raster import GeometryPass, SceneArrays, Session
-from mfpipe.backends.warp.shade import ShadePass
-from mfpipe.backends.warp.shadow import ShadowPass
-from mfpipe.backends.warp.ssao import SSAOPass
+from mfpipe.backends.warp.raster import SceneArrays, Session
 from mfpipe.contract import Plan, PreparedScene
 from mfpipe.errors import BackendUnavailable
 
-_ACC_BYTES = {"rgba32f": 32, "rgba16f": 8, "rgba8": 4}
-"""Accumulation bytes per pixel (rgba32f: the sum and its rounding residual)."""
-_TRIANGLE_BYTES = 56 + 48
-"""A ScreenTriangle and its Planes (warp structs), per triangle and raster."""
-KERNELS: dict[str, tuple[ModuleType, ...]] = {
-    "shadow": (triangles, raster), "geometry": (triangles, raster), "ssao": (ssao,),
-    "shade": (shade,), "accumulate": (accumulate,),
-}
-"""The modules whose kernels each pass launches (compiled by open() for the plan's passes)."""
+PASSES = find_passes("mfpipe.backends.warp")
+"""The pass implementations of this package, by pass name (a new pass is a new module)."""
 
 
 def memory_need(scene: PreparedScene, plan: Plan) -> int:
     """Bytes of the arrays open() allocates for plan (an estimate, a little low, not high):
-    the G-buffer and its raster keys, the frame, the accumulation, AO, the shadow map and the
-    triangles (uploaded, and the screen triangles of each raster)."""
-    width, height = plan.size
-    per_pixel = 8 + 12 + 12 + 16 + 16 + _ACC_BYTES.get(plan.accumulation_format, 16)
-    if plan.has("ssao"):
-        per_pixel += 4
-    need = width * height * per_pixel
-    rasters = 1
-    if plan.has("shadow"):
-        need += plan.shadow_map_size**2 * 4
-        rasters = 2
-    faces = scene.triangle_count
-    return need + faces * (36 + 12 + 12) + int(faces * raster.ROOM) * _TRIANGLE_BYTES * rasters
+    each planned pass's own (G-buffer and raster, AO, frame, accumulation, shadow map and its
+    raster) and the uploaded triangles (corners, normals, colours)."""
+    return passes_memory(PASSES, scene, plan) + scene.triangle_count * (36 + 12 + 12)
 
 
 class WarpBackend(PassTableBackend):
@@ -68,9 +47,7 @@ class WarpBackend(PassTableBackend):
     capabilities: ClassVar[frozenset[str]] = frozenset(
         {"rgba8", "rgba16f", "rgba32f", "stochastic"}
     )
-    pass_table: ClassVar[dict[str, PassFactory]] = dict(
-        shadow=ShadowPass, geometry=GeometryPass, ssao=SSAOPass, shade=ShadePass,
-        accumulate=AccumulatePass)
+    pass_table: ClassVar[Mapping[str, PassFactory]] = PASSES
 
     @classmethod
     def unavailable_reason(cls, device: str | None = None) -> str | None:
@@ -115,7 +92,8 @@ class WarpBackend(PassTableBackend):
 
     def load(self, plan: Plan) -> None:
         """Compile (or load from warp's cache) the kernels of the plan's passes."""
-        modules = list(dict.fromkeys(m for step in plan.passes for m in KERNELS[step.name]))
+        names = dict.fromkeys(m for step in plan.passes for m in PASSES[step.name].kernels)
+        modules = [importlib.import_module(f"mfpipe.backends.warp.{name}") for name in names]
         for module, seconds in load_modules(modules, self.session.device).items():
             self.setup_times[f"compile:{module}"] = seconds
 

@@ -58,6 +58,15 @@ BANDS_PER_WORKER = 2
 ROOM = 1.25
 """Screen triangles allocated per scene triangle at first (grows when clipping makes more)."""
 
+TRIANGLE_BYTES = 56 + 48
+"""A ScreenTriangle and its Planes (warp structs), per triangle and raster."""
+
+
+def triangle_bytes(scene: PreparedScene) -> int:
+    """Bytes of one raster's screen triangles (with ROOM for the clipped ones)."""
+    return int(scene.triangle_count * ROOM) * TRIANGLE_BYTES
+
+
 
 @wp.kernel
 def rasterize(
@@ -291,6 +300,14 @@ class GeometryPass:
     depth is read from the visibility keys."""
 
     readable: ClassVar[frozenset[str]] = frozenset({"depth", "normal", "albedo"})
+    pass_name: ClassVar[str] = "geometry"
+    kernels: ClassVar[tuple[str, ...]] = ("triangles", "raster")
+    """The modules (of this backend) whose kernels the pass launches."""
+
+    @staticmethod
+    def memory(scene: PreparedScene, plan: Plan) -> int:
+        """Bytes of the G-buffer (raster keys, normal, albedo, position), screen triangles."""
+        return plan.size[0] * plan.size[1] * (8 + 12 + 12 + 16) + triangle_bytes(scene)
 
     def __init__(self, session: Session, scene: PreparedScene, plan: Plan,
                  passes: Mapping[str, Any]) -> None:

@@ -80,6 +80,14 @@ class ShadePass:
     """The intermediate frame (H x W RGBA, float32)."""
 
     readable: ClassVar[frozenset[str]] = frozenset({"frame"})
+    pass_name: ClassVar[str] = "shade"
+    kernels: ClassVar[tuple[str, ...]] = ("shade",)
+    """The modules (of this backend) whose kernels the pass launches."""
+
+    @staticmethod
+    def memory(scene: PreparedScene, plan: Plan) -> int:
+        """Bytes of the frame."""
+        return plan.size[0] * plan.size[1] * 16
 
     def __init__(self, session: Session, scene: PreparedScene, plan: Plan,
                  passes: Mapping[str, Any]) -> None:

@@ -7,7 +7,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from mfpipe.backends.warp.raster import Rasterizer, Session
+from mfpipe.backends.warp.raster import Rasterizer, Session, triangle_bytes
 from mfpipe.contract import Frame, Plan, PreparedScene
 
 
@@ -19,6 +19,14 @@ class ShadowPass:
     """
 
     readable: ClassVar[frozenset[str]] = frozenset({"shadow_map"})
+    pass_name: ClassVar[str] = "shadow"
+    kernels: ClassVar[tuple[str, ...]] = ("triangles", "raster")
+    """The modules (of this backend) whose kernels the pass launches."""
+
+    @staticmethod
+    def memory(scene: PreparedScene, plan: Plan) -> int:
+        """Bytes of the depth map and its raster's screen triangles."""
+        return plan.shadow_map_size**2 * 4 + triangle_bytes(scene)
 
     def __init__(self, session: Session, scene: PreparedScene, plan: Plan,
                  passes: Mapping[str, Any]) -> None:

@@ -92,6 +92,14 @@ class SSAOPass:
     """ao (H x W, float32) per conventions.ssao_reference."""
 
     readable: ClassVar[frozenset[str]] = frozenset({"ao"})
+    pass_name: ClassVar[str] = "ssao"
+    kernels: ClassVar[tuple[str, ...]] = ("ssao",)
+    """The modules (of this backend) whose kernels the pass launches."""
+
+    @staticmethod
+    def memory(scene: PreparedScene, plan: Plan) -> int:
+        """Bytes of the AO array."""
+        return plan.size[0] * plan.size[1] * 4
 
     def __init__(self, session: Session, scene: PreparedScene, plan: Plan,
                  passes: Mapping[str, Any]) -> None:
