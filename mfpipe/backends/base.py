@@ -231,6 +231,16 @@ class PassTableBackend(Backend):
     """
 
     pass_table: ClassVar[Mapping[str, PassFactory]]
+    upload_bytes_per_triangle: ClassVar[int]
+    """Bytes upload() allocates per scene triangle (corners, and normals and colours if kept)."""
+
+    @classmethod
+    def memory_need(cls, scene: PreparedScene, plan: Plan) -> int:
+        """Bytes open() allocates for plan (an estimate, a little low, not high): each planned
+        pass's own (see find_passes) and the uploaded triangles."""
+        return passes_memory(cls.pass_table, scene, plan) + (
+            scene.triangle_count * cls.upload_bytes_per_triangle
+        )
 
     def __init__(self, device: str | None = None) -> None:
         super().__init__(device)

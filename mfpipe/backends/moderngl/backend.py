@@ -6,7 +6,7 @@ import os
 from collections.abc import Mapping
 from typing import ClassVar
 
-from mfpipe.backends.base import PassFactory, PassTableBackend, find_passes, passes_memory
+from mfpipe.backends.base import PassFactory, PassTableBackend, find_passes
 from mfpipe.backends.memory import host_memory
 from mfpipe.backends.moderngl import internals
 from mfpipe.backends.moderngl.context import (
@@ -22,15 +22,6 @@ from mfpipe.backends.moderngl.context import (
 from mfpipe.backends.moderngl.raster import vertex_data
 from mfpipe.contract import Frame, Plan, PreparedScene
 
-PASSES = find_passes("mfpipe.backends.moderngl")
-"""The pass implementations of this package, by pass name (a new pass is a new module)."""
-
-
-def memory_need(scene: PreparedScene, plan: Plan) -> int:
-    """Bytes of the textures and vertices open() allocates for plan: each planned pass's own
-    (G-buffer, AO, frame, accumulation, shadow map) and the vertex buffer."""
-    return passes_memory(PASSES, scene, plan) + scene.triangle_count * 3 * 12
-
 
 class ModernGLBackend(PassTableBackend):
     """Rasterizes with OpenGL through moderngl on the process's shared EGL context; open()
@@ -40,7 +31,8 @@ class ModernGLBackend(PassTableBackend):
     capabilities: ClassVar[frozenset[str]] = frozenset(
         {"rgba8", "rgba16f", "rgba32f", "stochastic"}
     )
-    pass_table: ClassVar[Mapping[str, PassFactory]] = PASSES
+    pass_table: ClassVar[Mapping[str, PassFactory]] = find_passes("mfpipe.backends.moderngl")
+    upload_bytes_per_triangle: ClassVar[int] = 3 * 12  # the vertex buffer
 
     def __init__(self, device: str | None = None) -> None:
         super().__init__(device)
@@ -87,7 +79,7 @@ class ModernGLBackend(PassTableBackend):
         if not is_software(self.session.res.ctx.info["GL_RENDERER"]):
             return "", 0, None
         where = "the host (a software renderer draws in system memory)"
-        return where, memory_need(scene, plan), host_memory()
+        return where, self.memory_need(scene, plan), host_memory()
 
     def upload(self, scene: PreparedScene) -> None:
         """The triangles as one static vertex buffer (shadow and geometry passes draw it)."""

@@ -8,7 +8,7 @@ import sys
 from collections.abc import Mapping
 from typing import ClassVar
 
-from mfpipe.backends.base import PassFactory, PassTableBackend, find_passes, passes_memory
+from mfpipe.backends.base import PassFactory, PassTableBackend, find_passes
 from mfpipe.backends.warp.context import (
     STARTUP,
     Launcher,
@@ -24,16 +24,6 @@ from mfpipe.backends.warp.raster import SceneArrays, Session
 from mfpipe.contract import Plan, PreparedScene
 from mfpipe.errors import BackendUnavailable
 
-PASSES = find_passes("mfpipe.backends.warp")
-"""The pass implementations of this package, by pass name (a new pass is a new module)."""
-
-
-def memory_need(scene: PreparedScene, plan: Plan) -> int:
-    """Bytes of the arrays open() allocates for plan (an estimate, a little low, not high):
-    each planned pass's own (G-buffer and raster, AO, frame, accumulation, shadow map and its
-    raster) and the uploaded triangles (corners, normals, colours)."""
-    return passes_memory(PASSES, scene, plan) + scene.triangle_count * (36 + 12 + 12)
-
 
 class WarpBackend(PassTableBackend):
     """Rasterizes with warp kernels on 'cpu' (default) or a CUDA device ('cuda', 'cuda:N').
@@ -47,7 +37,8 @@ class WarpBackend(PassTableBackend):
     capabilities: ClassVar[frozenset[str]] = frozenset(
         {"rgba8", "rgba16f", "rgba32f", "stochastic"}
     )
-    pass_table: ClassVar[Mapping[str, PassFactory]] = PASSES
+    pass_table: ClassVar[Mapping[str, PassFactory]] = find_passes("mfpipe.backends.warp")
+    upload_bytes_per_triangle: ClassVar[int] = 36 + 12 + 12  # corners, normal, colour
 
     @classmethod
     def unavailable_reason(cls, device: str | None = None) -> str | None:
@@ -88,11 +79,11 @@ class WarpBackend(PassTableBackend):
     def memory(self, scene: PreparedScene, plan: Plan) -> tuple[str, int, tuple[int, str] | None]:
         """The device's free memory (CUDA) or the host's (cpu)."""
         device = self.session.device
-        return f"device '{device}'", memory_need(scene, plan), available_memory(device)
+        return f"device '{device}'", self.memory_need(scene, plan), available_memory(device)
 
     def load(self, plan: Plan) -> None:
         """Compile (or load from warp's cache) the kernels of the plan's passes."""
-        names = dict.fromkeys(m for step in plan.passes for m in PASSES[step.name].kernels)
+        names = dict.fromkeys(m for step in plan.passes for m in self.pass_table[step.name].kernels)
         modules = [importlib.import_module(f"mfpipe.backends.warp.{name}") for name in names]
         for module, seconds in load_modules(modules, self.session.device).items():
             self.setup_times[f"compile:{module}"] = seconds
