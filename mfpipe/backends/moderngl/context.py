@@ -77,41 +77,60 @@ def _offered_version() -> str | None:
     return None
 
 
+def _no_context(exc: Exception) -> str:
+    """Why no context could be made: a driver below the required version, or no EGL at all."""
+    offered = _offered_version()
+    if offered is not None:  # EGL works, but not with a new enough core context
+        return (
+            f"cannot create a headless OpenGL {_REQUIRED} core context through EGL ({exc}): "
+            f"mfpipe needs OpenGL >= {_REQUIRED} core and this driver offers OpenGL "
+            f"{offered}; install a driver with OpenGL {_REQUIRED} core (Mesa, or a GPU "
+            f"vendor's); {INSTALL_HINT}"
+        )
+    return f"cannot create a headless OpenGL context through EGL ({exc}); {INSTALL_HINT}"
+
+
+def _cannot_render(ctx: moderngl.Context) -> str | None:
+    """None if ctx has the version, glClipControl and float targets mfpipe needs; else why."""
+    if ctx.version_code < GL_VERSION_REQUIRED:
+        return (f"OpenGL {ctx.version_code / 100:.1f} found, {_REQUIRED} core needed "
+                f"({ctx.info['GL_RENDERER']}); {INSTALL_HINT}")
+    if not _clip_control_works():
+        return (f"glClipControl (OpenGL {_REQUIRED}, for reversed-Z depth) does not work "
+                f"on {ctx.info['GL_RENDERER']}; {INSTALL_HINT}")
+    for dtype in ("f4", "f2"):
+        texture = ctx.texture((4, 4), 4, dtype=dtype)
+        framebuffer = ctx.framebuffer([texture])
+        framebuffer.clear(0.25, 0.5, 0.75, 1.0)
+        values = np.frombuffer(framebuffer.read(components=4, dtype=dtype), dtype)
+        framebuffer.release()
+        texture.release()
+        if not np.array_equal(values.reshape(-1, 4)[0], [0.25, 0.5, 0.75, 1.0]):
+            return (f"float render targets ({dtype}) do not work on "
+                    f"{ctx.info['GL_RENDERER']}; {INSTALL_HINT}")
+    return None
+
+
+def _driver(ctx: moderngl.Context) -> str:
+    """The renderer and version of ctx, e.g. 'llvmpipe (LLVM 15.0.6, 256 bits), OpenGL 4.5
+    (Core Profile) Mesa 22.3.6, software'."""
+    name, version = str(ctx.info["GL_RENDERER"]), str(ctx.info["GL_VERSION"])
+    return f"{name}, OpenGL {version}" + (", software" if is_software(name) else "")
+
+
 @functools.cache
-def _probe() -> str | None:
-    """Create, test and release one context (once per process): None if it renders floats."""
+def _probe() -> tuple[str | None, str]:
+    """Create, test and release one context (once per process): why it cannot render (None
+    if it can), and the driver it renders with ('' where it cannot)."""
     try:
         ctx = create_context()
     except Exception as exc:
-        offered = _offered_version()
-        if offered is not None:  # EGL works, but not with a new enough core context
-            return (
-                f"cannot create a headless OpenGL {_REQUIRED} core context through EGL ({exc}): "
-                f"mfpipe needs OpenGL >= {_REQUIRED} core and this driver offers OpenGL "
-                f"{offered}; install a driver with OpenGL {_REQUIRED} core (Mesa, or a GPU "
-                f"vendor's); {INSTALL_HINT}"
-            )
-        return f"cannot create a headless OpenGL context through EGL ({exc}); {INSTALL_HINT}"
+        return _no_context(exc), ""
     try:
-        if ctx.version_code < GL_VERSION_REQUIRED:
-            return (f"OpenGL {ctx.version_code / 100:.1f} found, {_REQUIRED} core needed "
-                    f"({ctx.info['GL_RENDERER']}); {INSTALL_HINT}")
-        if not _clip_control_works():
-            return (f"glClipControl (OpenGL {_REQUIRED}, for reversed-Z depth) does not work "
-                    f"on {ctx.info['GL_RENDERER']}; {INSTALL_HINT}")
-        for dtype in ("f4", "f2"):
-            texture = ctx.texture((4, 4), 4, dtype=dtype)
-            framebuffer = ctx.framebuffer([texture])
-            framebuffer.clear(0.25, 0.5, 0.75, 1.0)
-            values = np.frombuffer(framebuffer.read(components=4, dtype=dtype), dtype)
-            framebuffer.release()
-            texture.release()
-            if not np.array_equal(values.reshape(-1, 4)[0], [0.25, 0.5, 0.75, 1.0]):
-                return (f"float render targets ({dtype}) do not work on "
-                        f"{ctx.info['GL_RENDERER']}; {INSTALL_HINT}")
-        return None
+        reason = _cannot_render(ctx)
+        return reason, _driver(ctx) if reason is None else ""
     except Exception as exc:
-        return f"the OpenGL context cannot render to float targets ({exc}); {INSTALL_HINT}"
+        return f"the OpenGL context cannot render to float targets ({exc}); {INSTALL_HINT}", ""
     finally:
         ctx.release()
 
@@ -128,20 +147,9 @@ def _clip_control_works() -> bool:
     return mode.value == _GL_ZERO_TO_ONE
 
 
-@functools.cache
 def renderer() -> str:
-    """The OpenGL driver that renders here, e.g. 'llvmpipe (LLVM 15.0.6, 256 bits), OpenGL 4.5
-    (Core Profile) Mesa 22.3.6, software'; '' if no context can be made."""
-    try:
-        ctx = create_context()
-    except Exception:
-        return ""
-    try:
-        info = ctx.info
-        name, version = str(info["GL_RENDERER"]), str(info["GL_VERSION"])
-    finally:
-        ctx.release()
-    return f"{name}, OpenGL {version}" + (", software" if is_software(name) else "")
+    """The OpenGL driver that renders here (see _driver); '' if no context can be made."""
+    return _probe()[1]
 
 
 def is_software(renderer_name: str) -> bool:
@@ -154,7 +162,7 @@ def unavailable_reason(device: str | None = None) -> str | None:
     if device is not None:
         return (f"device {device!r} is not supported: the moderngl backend renders on the "
                 "default EGL display only (use 'moderngl' without a device)")
-    return _probe()
+    return _probe()[0]
 
 
 @dataclass(frozen=True)
