@@ -46,27 +46,25 @@ def test_every_kind_gives_n_distinct_points_in_its_domain_at_edge_sizes(
 
 
 @pytest.mark.parametrize("n", [n for n in EDGE_SIZES if n > 1])
-@pytest.mark.parametrize("generator", ["poisson_square", "poisson_disc"])
-def test_poisson_always_returns_n_points_and_reports_how_far_it_relaxed(
-    generator: str, n: int
-) -> None:
+def test_poisson_always_returns_n_points_and_reports_how_far_it_relaxed(n: int) -> None:
     """The reported radius is the start radius times SHRINK^k, and no pair is closer than it.
 
     Dart throwing cannot always place n points at the start radius (0.7 x the mean spacing);
     the generator then shrinks the radius geometrically (0.95 per step) and goes on, so it always
     returns n points and the radius it really kept: the relaxation is the integer k, printed here
-    (measured: k = 0 for every size and seed tried, i.e. the 0.7 packing never needs relaxing).
+    (measured: k = 0 for every size and seed tried, i.e. the 0.7 packing never needs relaxing,
+    with wrap-around distances as without).
     """
-    make = getattr(kernels, generator)
-    area = 1.0 if generator == "poisson_square" else math.pi
-    start = kernels.poisson_radius(n, area)
+    start = kernels.poisson_radius(n)
     for seed in (0, 1, 2) if n <= 1021 else (0,):
-        points, radius = make(n, seed)
+        points, radius = kernels.poisson_square(n, seed)
         steps = math.log(radius / start) / math.log(0.95)
         assert points.shape == (n, 2)
         assert steps == pytest.approx(round(steps), abs=1e-6) and round(steps) >= 0
         assert min_distance(points) >= radius * (1 - 1e-12)
-        print(f"{generator} n={n} seed={seed}: radius {radius:.5g} = start x 0.95^{round(steps)}")
+        print(
+            f"poisson_square n={n} seed={seed}: radius {radius:.5g} = start x 0.95^{round(steps)}"
+        )
 
 
 def test_poisson_relaxes_a_radius_that_cannot_hold_n_points() -> None:
@@ -134,9 +132,10 @@ def test_planned_ssao_slices_cover_the_spiral_once_for_awkward_splits(
         np.testing.assert_array_equal(np.floor(samples[..., 1] * m), slots)
 
 
-def reference_dart_throw(n: int, seed: int, radius: float, sample) -> tuple[np.ndarray, float]:
-    """Dart throwing as first written (one k-d tree over all kept points per batch, the batch's
-    own conflicts resolved in a Python loop): the definition the fast version must reproduce."""
+def reference_dart_throw(n: int, seed: int, radius: float) -> tuple[np.ndarray, float]:
+    """Toroidal dart throwing written plainly (one periodic k-d tree over all kept points per
+    batch, the batch's own conflicts resolved in a Python loop): the definition the fast
+    version must reproduce."""
     from scipy.spatial import cKDTree
 
     from mfpipe.kernels import poisson
@@ -150,52 +149,50 @@ def reference_dart_throw(n: int, seed: int, radius: float, sample) -> tuple[np.n
             radius *= poisson.SHRINK
             thrown = 0
         batch = max(poisson.MIN_BATCH, 2 * (n - len(points)))
-        darts = sample(rng, batch)
+        darts = rng.random((batch, 2))
         thrown += batch
         if len(points):
-            nearest, _ = cKDTree(points).query(darts, distance_upper_bound=radius)
+            tree = cKDTree(points, boxsize=1.0)
+            nearest, _ = tree.query(darts, distance_upper_bound=radius)
             darts = darts[nearest >= radius]
         keep = np.ones(len(darts), dtype=bool)
         if len(darts) > 1:
-            pairs = cKDTree(darts).query_pairs(radius, output_type="ndarray")
+            pairs = cKDTree(darts, boxsize=1.0).query_pairs(radius, output_type="ndarray")
             for first, second in pairs[np.argsort(pairs[:, 1], kind="stable")].tolist():
                 if keep[first]:
                     keep[second] = False
         darts = darts[keep]
         points = np.concatenate((points, darts[: n - len(points)]))
-    return points, radius
+    return points - 0.5, radius
 
 
-@pytest.mark.parametrize("domain", ["square", "disc"])
 @pytest.mark.parametrize("small_steps", [False, True])
 def test_poisson_sets_equal_the_reference_dart_throwing_bit_for_bit(
-    domain: str, small_steps: bool, monkeypatch: pytest.MonkeyPatch
+    small_steps: bool, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     """Grid, k-d tree fallback, threads: the points and radius are those of the reference.
 
     Rendered images depend on every bit of the samples. Sizes and start radii cover the
-    default radius (grid), oversized ones (many shrinks, each re-indexing the grid) and tiny
-    ones (the grid would be too large: k-d trees); small_steps forces the cell-by-cell grid
-    pass, the dart slices on threads and the sorted-cell pair search at these sizes.
+    default radius (grid), oversized ones (many shrinks, each re-indexing the grid; above 0.5
+    the grid is a few cells wide and its border copies wrap more than once, and the pair
+    search falls back to the periodic k-d tree) and tiny ones (the grid would be too large:
+    k-d trees); small_steps forces the cell-by-cell grid pass, the dart slices on threads and
+    the sorted-cell pair search at these sizes.
     """
     from mfpipe.kernels import poisson
-    from mfpipe.kernels.uniform import draw_disc, draw_square
 
     if small_steps:
         monkeypatch.setattr(poisson, "SMALL_BATCH", 0)
         monkeypatch.setattr(poisson, "MIN_PART", 8)
-    make = poisson.poisson_square if domain == "square" else poisson.poisson_disc
-    sample = draw_square if domain == "square" else draw_disc
-    area = 1.0 if domain == "square" else math.pi
     seeds = (0,) if small_steps else (0, 5)
     cases = [(n, seed, None) for n in (2, 3, 7, 64, 257, 1021, 4096) for seed in seeds]
-    cases += [(300, 3, 0.05)]
+    cases += [(300, 3, 0.05), (20, 1, 0.6)]
     if not small_steps:
-        cases += [(64, 1, 0.4), (50, 2, 0.5), (64, 4, 1e-5), (2000, 6, 2e-6)]
+        cases += [(64, 1, 0.4), (50, 2, 0.5), (5, 1, 0.9), (64, 4, 1e-5), (2000, 6, 2e-6)]
     for n, seed, radius in cases:
-        start = poisson.poisson_radius(n, area) if radius is None else radius
-        points, used = make(n, seed, radius)
-        want, want_radius = reference_dart_throw(n, seed, start, sample)
+        start = poisson.poisson_radius(n) if radius is None else radius
+        points, used = poisson.poisson_square(n, seed, radius)
+        want, want_radius = reference_dart_throw(n, seed, start)
         assert used == want_radius, (n, seed, radius)
         np.testing.assert_array_equal(points, want, err_msg=f"n={n} seed={seed} r={radius}")
 

@@ -1,7 +1,6 @@
 """Tests for mfpipe.kernels: domains, exact counts, blue-noise quality, determinism, orderings."""
 
 import math
-import time
 
 import numpy as np
 import pytest
@@ -87,13 +86,13 @@ def test_numpy_integer_n_is_accepted_like_int():
 
 
 @pytest.mark.parametrize("n", [2, 3, 7, 13, 97, 4096])
-@pytest.mark.parametrize("generator", [kernels.poisson_square, kernels.poisson_disc])
-def test_poisson_gives_exactly_n_points_at_least_the_reported_radius_apart(generator, n):
+def test_poisson_gives_exactly_n_points_at_least_the_reported_radius_apart(n):
     for seed in (0, 1) if n < 4096 else (0,):
-        points, radius = generator(n, seed)
+        points, radius = kernels.poisson_square(n, seed)
         assert points.shape == (n, 2)
         assert radius > 0
         assert min_distance(points) >= radius * (1 - 1e-9)
+        assert np.all((points >= -0.5) & (points < 0.5))
 
 
 def test_poisson_shrinks_an_oversized_radius_geometrically_until_n_points_fit():
@@ -123,13 +122,6 @@ def test_poisson_min_distance_beats_uniform_random_at_least_twofold_on_average(d
         assert poisson > uniform
         ratios.append(poisson / uniform)
     assert np.mean(ratios) >= 2.0
-
-
-def test_poisson_4096_square_and_disc_generate_within_two_seconds_together():
-    start = time.perf_counter()
-    kernels.poisson_square(4096, seed=11)
-    kernels.poisson_disc(4096, seed=11)
-    assert time.perf_counter() - start < 2.0
 
 
 @pytest.mark.parametrize("order", kernels.ORDERS)

@@ -1,14 +1,15 @@
 """Sample kernels for progressive multi-frame rendering: AA offsets, lens discs, SSAO spirals."""
 
 from mfpipe.kernels.api import KINDS, KernelType, disc_kernel, square_kernel
+from mfpipe.kernels.centring import centred_disc, centred_square
 from mfpipe.kernels.concentric import concentric_disc
 from mfpipe.kernels.golden import r2_square, vogel_disc
 from mfpipe.kernels.grid import regular_grid
 from mfpipe.kernels.halton import halton, radical_inverse
 from mfpipe.kernels.ordering import ORDERS, KernelOrder, centre_first_indices, order_points
-from mfpipe.kernels.poisson import poisson_disc, poisson_radius, poisson_square
+from mfpipe.kernels.poisson import poisson_radius, poisson_square
 from mfpipe.kernels.spiral import spiral_kernel
-from mfpipe.kernels.uniform import uniform_disc, uniform_square
+from mfpipe.kernels.uniform import uniform_square
 
 __all__ = [
     "KINDS",
@@ -16,11 +17,12 @@ __all__ = [
     "KernelOrder",
     "KernelType",
     "centre_first_indices",
+    "centred_disc",
+    "centred_square",
     "concentric_disc",
     "disc_kernel",
     "halton",
     "order_points",
-    "poisson_disc",
     "poisson_radius",
     "poisson_square",
     "r2_square",
@@ -28,7 +30,6 @@ __all__ = [
     "regular_grid",
     "spiral_kernel",
     "square_kernel",
-    "uniform_disc",
     "uniform_square",
     "vogel_disc",
 ]
