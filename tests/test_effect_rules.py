@@ -69,23 +69,24 @@ EDGE = {
 }
 """Small pipelines for each branch a rule takes (still effects, n = 1, orders and seeds)."""
 OLD_PLANS = {
-    "example:bench_large": "19b3213be80443d5",
-    "example:bench_medium": "56f85a8940281708",
-    "example:bench_small": "d60088cf7259abb2",
-    "example:montreal": "37432c6ca68c82cb",
-    "example:software_map": "cc18203309621818",
-    "example:voronoi": "108a006cd573d0fb",
+    "example:bench_large": "de9edc19c9a0a027",
+    "example:bench_medium": "1a66a9e3e932254b",
+    "example:bench_small": "48eda5185598279f",
+    "example:montreal": "d7a0f85c9096454b",
+    "example:software_map": "e6481fdda7fbb6f8",
+    "example:voronoi": "193db4494caadb6b",
     "edge:nothing": "2cedcd35586fd6d7",
     "edge:coc_zero": "2f50d50af2cde743",
-    "edge:hard_light": "63979443056bab71",
+    "edge:hard_light": "2bf26423a2f93377",
     "edge:ssao_sequential_seeded": "6162b0727195c34d",
-    "edge:kernels": "846a2803b46c684c",
+    "edge:kernels": "27c0a926a1d891d8",
     "edge:one_frame": "d35e73806e59d8a3",
-    "edge:rgba8": "60f089ee96406b6a",
-    "edge:disabled": "2daedfa4d8b56305",
+    "edge:rgba8": "7bb4e0aa3338fe5c",
+    "edge:disabled": "bcb4d9c42620e0aa",
 }
 """digest() of each case's plan as planned by make_plan's isinstance chain (commit a792171), on
-this machine; `python -m tests.test_effect_rules` prints the current ones."""
+this machine, with the kernels centred and Poisson thrown on the torus (commit 48de32b moved
+every jittered plan); `python -m tests.test_effect_rules` prints the current ones."""
 
 
 def edge_pipeline(name: str) -> dict:
