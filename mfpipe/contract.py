@@ -127,7 +127,11 @@ class Plan:
     background: np.ndarray
     shadow_map_size: int = 0
     shadow_bias: float = 0.0
-    """Shadow depth bias in window-depth units of the light's projection."""
+    """Constant part of the shadow test's depth bias, window-depth units of the light's map."""
+    shadow_slope_bias: float = 0.0
+    """Window depth added per unit of tan(angle between a pixel's normal and the light)."""
+    shadow_max_slope: float = 0.0
+    """The largest tan that shadow_slope_bias multiplies (steeper pixels get this one)."""
     ssao_radius: float = 0.0
     ssao_bias: float = 0.0
     ssao_intensity: float = 0.0

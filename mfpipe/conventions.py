@@ -29,6 +29,12 @@ Shadow test
     ``((L[k,0] x + L[k,1] y) + L[k,2] z) + L[k,3]``, every operation rounded on its own;
     texel ``t = floor((q.xy + 1) * 0.5 * S)``; ``s = 1`` if t is outside the map or
     ``q.z + bias >= map[t]`` (the map holds the depth nearest the light, the largest), else 0.
+    The bias follows the pixel's slope to the light: ``bias = b + k * tan``, with
+    ``c = (n.x l.x + n.y l.y) + n.z l.z``, ``tan = min(sqrt(max(1 - c c, 0)) / c, tan_max)``
+    (``tan_max`` where c <= 0), every operation rounded on its own; b is the user's bias
+    (world units along the light) / 2r plus rounding room, ``k = 0.75 / S`` (0.75 texel of the
+    receiver's own depth slope) and ``tan_max = tan(89 deg)``: see
+    :func:`mfpipe.effects.soft_shadows.shadow_bias`.
 SSAO (``ssao``), see :func:`ssao_reference`
     Alchemy ambient obscurance with the frame's m spiral samples (angle_j, alpha_j).
 Accumulation

@@ -29,7 +29,7 @@ from mfpipe.schemas import Pipeline
 
 REFERENCE_FRAMES = 1024
 SUPERSAMPLING = 8
-VERSION = "4"
+VERSION = "5"
 """Bump when the renderers change in a way that changes references."""
 
 

@@ -77,9 +77,9 @@ def boxes_pipeline(boxes: list[dict], **top: object) -> dict:
 # --- geometry ------------------------------------------------------------------------------
 
 
-def ground_hits(camera, size: tuple[int, int], ground_z: float) -> np.ndarray:
-    """(H, W, 3) local points where the pixel centres' unjittered rays meet the plane z =
-    ground_z, top row first (a float64 ray cast to check rendered pixels against)."""
+def pixel_rays(camera, size: tuple[int, int]) -> tuple[np.ndarray, np.ndarray]:
+    """The eye (3,) and the (H, W, 3) directions of the pixel centres' unjittered rays, top
+    row first (float64, local frame; directions of unit view depth, not unit length)."""
     width, height = size
     tan_half = np.tan(np.radians(camera.fov) / 2)
     xs = ((np.arange(width) + 0.5) / width * 2 - 1) * tan_half * width / height
@@ -87,8 +87,60 @@ def ground_hits(camera, size: tuple[int, int], ground_z: float) -> np.ndarray:
     dx, dy = np.meshgrid(xs, ys[::-1])
     rotation, translation = camera.view[:3, :3], camera.view[:3, 3]
     eye = -rotation.T @ translation
-    direction = np.stack([dx, dy, -np.ones_like(dx)], axis=-1) @ rotation
+    return eye, np.stack([dx, dy, -np.ones_like(dx)], axis=-1) @ rotation
+
+
+def ground_hits(camera, size: tuple[int, int], ground_z: float) -> np.ndarray:
+    """(H, W, 3) local points where the pixel centres' unjittered rays meet the plane z =
+    ground_z, top row first (a float64 ray cast to check rendered pixels against)."""
+    eye, direction = pixel_rays(camera, size)
     return eye + ((ground_z - eye[2]) / direction[..., 2])[..., None] * direction
+
+
+def box_entries(
+    start: np.ndarray, direction: np.ndarray, lo: np.ndarray, hi: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Slab test of rays against the box [lo, hi] (float64): the entry and exit distances and
+    the axis of the entry face, per ray (a ray misses where exit < max(entry, 0))."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t0, t1 = (lo - start) / direction, (hi - start) / direction
+        low = np.where(np.isnan(t0), -np.inf, np.minimum(t0, t1))
+        high = np.where(np.isnan(t0), np.inf, np.maximum(t0, t1))
+    return low.max(axis=-1), high.min(axis=-1), low.argmax(axis=-1)
+
+
+def box_occluded(points: np.ndarray, light: np.ndarray, boxes: list[tuple]) -> np.ndarray:
+    """Whether the ray from each point towards the light hits one of the (lo, hi) boxes."""
+    hit = np.zeros(points.shape[:-1], bool)
+    for lo, hi in boxes:
+        entry, leave, _ = box_entries(points, light, lo, hi)
+        hit |= leave >= np.maximum(entry, 0.0)
+    return hit
+
+
+def first_box_hits(
+    start: np.ndarray, direction: np.ndarray, boxes: list[tuple], ground_z: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """The nearest points where rays meet the (lo, hi) boxes or the plane z = ground_z, and
+    the outward unit normals there (float64; NaN where a ray meets nothing)."""
+    shape = direction.shape
+    nearest = np.full(shape[:-1], np.inf)
+    normal = np.full(shape, np.nan)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ground = (ground_z - start[..., 2]) / direction[..., 2]
+    hit = ground > 0.0
+    nearest[hit] = ground[hit]
+    normal[hit] = (0.0, 0.0, 1.0)
+    for lo, hi in boxes:
+        entry, leave, axis = box_entries(start, direction, lo, hi)
+        closer = (leave >= entry) & (entry > 0.0) & (entry < nearest)
+        nearest[closer] = entry[closer]
+        face = np.zeros(shape)
+        np.put_along_axis(face, axis[..., None], 1.0, axis=-1)
+        sign = -np.sign(np.take_along_axis(direction, axis[..., None], axis=-1))
+        normal[closer] = (face * sign)[closer]
+    points = start + np.where(np.isfinite(nearest), nearest, np.nan)[..., None] * direction
+    return points, normal
 
 
 def window_points(renderer, points: np.ndarray) -> np.ndarray:

@@ -134,6 +134,8 @@ def digest(plan: Plan) -> str:
         plan.light_ambient,
         plan.shadow_map_size,
         plan.shadow_bias.hex() if isinstance(plan.shadow_bias, float) else plan.shadow_bias,
+        plan.shadow_slope_bias.hex(),
+        plan.shadow_max_slope.hex(),
         plan.ssao_radius,
         plan.ssao_bias,
         plan.ssao_intensity,

@@ -1,11 +1,12 @@
 """Hard cases of shadows: angular radius 0, tiny and tens of degrees; acne and peter-panning.
 
 Shadow test of mfpipe.conventions: a point P is lit unless the light's map holds a depth more
-than `bias` (window units, distance / scene diameter) in front of it. Its float64 twin: P is
-lit unless the ray from P + bias_world l towards the light l hits an occluder, which is the
-analytic shadow with its peter-panning (light leaks only where the occluder is within the bias
-of P). Map texels blur that boundary by about a texel; ground pixels within 1.5 texels of it
-in some frame are left out of the comparisons. Light intensity 1, ambient 0: a ground IF pixel
+than its bias (window units, distance / scene diameter) in front of it, the plan's constant
+plus its slope term for P's normal. Its float64 twin: P is lit unless the ray from
+P + bias_world l towards the light l hits an occluder, which is the analytic shadow with its
+peter-panning (light leaks only where the occluder is within the bias of P). Map texels blur
+that boundary by about a texel; ground pixels within 1.5 texels of it in some frame are left
+out of the comparisons. Light intensity 1, ambient 0: a ground IF pixel
 is albedo * max(n.l_i, 0) * s_i, so s_i can be read back exactly.
 """
 
@@ -19,7 +20,7 @@ import pytest
 import mfpipe
 from mfpipe.effects import soft_shadows as planner
 from mfpipe.srgb import srgb_to_linear
-from tests.helpers import boxes_pipeline, ground_hits
+from tests.helpers import box_occluded, boxes_pipeline, ground_hits
 
 SIZE = (96, 72)
 GROUND = "#d0d0d0"
@@ -70,18 +71,6 @@ def ground_points(renderer: mfpipe.Renderer) -> np.ndarray:
     return ground_hits(renderer.plan.camera, SIZE, ground_z)
 
 
-def occluded(points: np.ndarray, light: np.ndarray, boxes: list[tuple]) -> np.ndarray:
-    """Whether the ray from each point towards the light hits one of the (lo, hi) boxes."""
-    hit = np.zeros(points.shape[:-1], bool)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        for lo, hi in boxes:
-            t0, t1 = (lo - points) / light, (hi - points) / light
-            near = np.nanmax(np.minimum(t0, t1), axis=-1)
-            far = np.nanmin(np.maximum(t0, t1), axis=-1)
-            hit |= far >= np.maximum(near, 0.0)
-    return hit
-
-
 def shadow_frames(pipeline: dict, backend: str) -> dict[str, np.ndarray]:
     """Per IF: the read-back s on ground pixels, the analytic s and which pixels are clear."""
     with mfpipe.Renderer(pipeline, backend=backend) as renderer:
@@ -89,7 +78,7 @@ def shadow_frames(pipeline: dict, backend: str) -> dict[str, np.ndarray]:
         points = ground_points(renderer)
         lights = plan.samples.light_dir.astype(np.float32).astype(np.float64)
         radius = 0.5 * float(np.linalg.norm(scene.bounds[1] - scene.bounds[0]))
-        texel, bias = 2 * radius / plan.shadow_map_size, plan.shadow_bias * 2 * radius
+        texel = 2 * radius / plan.shadow_map_size
         boxes = []
         for b in pipeline["scene"]["layers"][0]["boxes"]:
             lo = np.array([b["x"], b["y"], b.get("z", 0.0)]) - scene.origin
@@ -103,13 +92,15 @@ def shadow_frames(pipeline: dict, backend: str) -> dict[str, np.ndarray]:
             frame = renderer.image("frame")[..., 0]
             ground = renderer.image("albedo")[..., 0] == albedo
             light = lights[i]
+            slope = min(math.sqrt(1.0 - light[2] ** 2) / light[2], plan.shadow_max_slope)
+            bias = (plan.shadow_bias + plan.shadow_slope_bias * slope) * 2 * radius
             lit = albedo * np.float32(light[2])
             rendered.append(np.where(ground, frame > 0.5 * lit, True))
             start = points + bias * light
-            analytic = ~occluded(start, light, boxes)
+            analytic = ~box_occluded(start, light, boxes)
             reach = 1.5 * texel / max(light[2], 1e-6)
             moved = [
-                ~occluded(start + np.array([dx, dy, 0.0]), light, boxes)
+                ~box_occluded(start + np.array([dx, dy, 0.0]), light, boxes)
                 for dx, dy in ((reach, 0), (-reach, 0), (0, reach), (0, -reach))
             ]
             clear.append(ground & np.all([m == analytic for m in moved], axis=0))
@@ -142,7 +133,7 @@ def test_shadows_match_the_ray_cast_light_with_its_bias(backend: str, case: str)
     0.01 degrees varies the light by 2e-4 rad per frame, under a texel; 30 and 45 degrees
     tilt some frames' lights to 15 degrees over the horizon, where a penumbra spans 8 units.
     The scene scaled to kilometres keeps its 0.05 bias in metres, over 100 times too small
-    for its 11 m texels: the planner raises it to what a horizontal receiver needs (next test).
+    for its 11 m texels: the slope term adds what a horizontal receiver needs (next test).
     Peter-panning is then exactly the ray cast's: shadows start where the occluder is more
     than the bias in front of the ground, a strip of bias cos(elevation) at the wall's foot.
     """
@@ -172,8 +163,8 @@ def test_a_lit_plane_stays_lit(backend: str, elevation: float, scale: float) -> 
     (texels of 0.05 and 52 units), with the default bias of 0.05 (world units). A horizontal
     receiver's map depth changes by cot(elevation) per unit across a texel, so it shadows itself
     unless the bias exceeds cot(elevation) / 2 texels: 0.3 units in the small scene and 300 in
-    the large one at 5 degrees. The planner raises the bias to 0.75 texel x cot(the lowest
-    elevation) (+ rounding) where the given one is smaller, in both scenes alike.
+    the large one at 5 degrees. The slope term adds 0.75 texel x tan(angle to the light) to
+    each pixel's bias, cot(elevation) for a horizontal one, in both scenes alike.
     """
     cells = [
         {"x": i * 1.0, "y": j * 1.0, "width": 0.9, "depth": 0.9, "height": 0.0, "color": GROUND}
@@ -197,15 +188,16 @@ def test_a_lit_plane_stays_lit(backend: str, elevation: float, scale: float) -> 
             total += int(covered.sum())
     print(
         f"elevation {elevation}, scale {scale:g}: {dark} of {total} pixel-frames shadowed; "
-        f"bias {plan.shadow_bias:.2e} window units"
+        f"bias {plan.shadow_bias:.2e} + {plan.shadow_slope_bias:.2e} x tan window units"
     )
     assert dark == 0
 
 
-def test_without_the_bias_floor_a_km_scene_shadows_itself(
+def test_without_the_slope_term_a_km_scene_shadows_itself(
     backend: str, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    """The same count with the planner's floor switched off: the km scene is covered in acne."""
+    """The same count with the bias's slope term and rounding room switched off: the km
+    scene is covered in acne."""
     monkeypatch.setattr(planner, "SHADOW_SLOPE", 0.0)
     monkeypatch.setattr(planner, "SHADOW_ROUNDING", 0.0)
     cells = [
@@ -219,5 +211,5 @@ def test_without_the_bias_floor_a_km_scene_shadows_itself(
         lit = albedo * np.maximum(r.image("normal") @ r.plan.samples.light_dir[0], 0)[..., None]
         covered = r.image("depth") < 1.0
         dark = float(np.mean((np.abs(frame[..., :3] - lit).max(axis=-1) > 1e-6)[covered]))
-    print(f"without the floor: {dark:.2f} of the km scene's pixels shadow themselves")
+    print(f"without the slope term: {dark:.2f} of the km scene's pixels shadow themselves")
     assert dark > 0.2

@@ -2,7 +2,9 @@
 
 The light direction of frame i is tilted by tan(angular_radius) times a disc-kernel point; the
 shadow pass renders depth from it (orthographic, fitted to the scene's bounding sphere) and
-shading tests against it. A light of zero angular radius renders its shadow map once.
+shading tests against it. A light of zero angular radius renders its shadow map once. The test's
+depth bias follows each pixel's slope to the light (shadow_bias), so walls the light grazes do
+not shadow themselves.
 """
 
 from __future__ import annotations
@@ -22,11 +24,11 @@ STREAM = 2
 LIGHT_BLOCK = 1 << 16
 """Light directions per batched look_at in light_matrices."""
 SHADOW_SLOPE = 0.75
-"""Texels of a horizontal receiver's own depth slope the shadow bias must cover (see below)."""
+"""Texels of a receiver's own depth slope the shadow bias covers (see shadow_bias)."""
 SHADOW_ROUNDING = 2.0**-16
 """Window-depth room for float32 rounding of the light transform (about 500 ulps at 0.5)."""
-MIN_RECEIVER_ELEVATION = 2.0
-"""Degrees; lights lower than this give a horizontal receiver under 3.5 % of their light."""
+MAX_SLOPE_ANGLE = 89.0
+"""Degrees between normal and light past which the slope term stops growing (see shadow_bias)."""
 
 
 def light_matrices(direction: np.ndarray, scene: PreparedScene) -> np.ndarray:
@@ -43,23 +45,27 @@ def light_matrices(direction: np.ndarray, scene: PreparedScene) -> np.ndarray:
     return out
 
 
-def shadow_bias(bias: float, light_dir: np.ndarray, map_size: int, radius: float) -> float:
-    """Shadow depth bias in window-depth units: the given one, or what keeps flat ground lit.
+def shadow_bias(bias: float, map_size: int, radius: float) -> dict[str, float]:
+    """The shadow test's bias, per pixel: constant + slope * min(tan(angle to the light), max).
 
-    The light's map spans 2 * radius in depth and in width (window depth = distance / 2r). Its
-    up axis is world z, so a horizontal surface (the ground, roofs, flat cells) changes depth
-    along the map's y axis only, by cot(elevation) per unit, and a lookup lands up to half a
-    texel from the texel centre the map stored: the surface shadows itself (acne) unless the
-    bias exceeds cot(elevation) / (2 * map_size) in window units, whatever the scene's scale.
-    SHADOW_SLOPE = 0.75 texel keeps a margin for the lookup's rounding at texel borders.
+    The light's map spans 2 * radius in depth and in width (window depth = distance / 2r), so a
+    texel is 2r / S wide. A planar receiver whose normal makes the angle a with the light changes
+    its map depth by tan(a) per unit across the map, and a lookup lands up to half a texel from
+    the stored texel centre along each map axis (sqrt(2) / 2 texel on a diagonal slope): the
+    receiver shadows itself (acne) unless the bias exceeds tan(a) * sqrt(2) / 2 / S in window
+    units, whatever the scene's scale. Each pixel gets SHADOW_SLOPE = 0.75 texel of its own
+    slope (a margin for the lookup's rounding at texel borders): flat ground under a high sun
+    gets almost nothing, a wall the sun grazes gets tens of texels. The term stops at
+    MAX_SLOPE_ANGLE = 89 degrees (tan 57.3): a steeper receiver gets under 1.75 % of the light,
+    so acne there is at most that dark, while an unbounded term lets light leak along grazing
+    walls (peter-panning). The user's bias (world units along the light) and SHADOW_ROUNDING
+    are added as the constant.
     """
-    given = bias / (2.0 * radius)
-    up = light_dir[:, 2]
-    lit = up > math.sin(math.radians(MIN_RECEIVER_ELEVATION))
-    if not np.any(lit):
-        return given
-    cot = float(np.max(np.hypot(light_dir[lit, 0], light_dir[lit, 1]) / up[lit]))
-    return max(given, SHADOW_SLOPE * cot / map_size + SHADOW_ROUNDING)
+    return {
+        "shadow_bias": bias / (2.0 * radius) + SHADOW_ROUNDING,
+        "shadow_slope_bias": SHADOW_SLOPE / map_size,
+        "shadow_max_slope": math.tan(math.radians(MAX_SLOPE_ANGLE)),
+    }
 
 
 class SoftShadowsRule(EffectRule):
@@ -100,16 +106,8 @@ class SoftShadowsRule(EffectRule):
         return {"light_dir": light_dir, "light_view_proj": light_matrices(light_dir, ctx.scene)}
 
     def uniforms(self, effect: SoftShadows, ctx: Context, samples: FrameSamples) -> Uniforms:
-        radius = ctx.scene_radius
-        bias = shadow_bias(effect.bias, samples.light_dir, effect.map_size, radius)
-        notes = ()
-        if bias > effect.bias / (2.0 * radius):
-            notes = (
-                f"soft_shadows bias {effect.bias:g} is raised to {bias * 2 * radius:.3g} "
-                f"world units: with {effect.map_size} texels over this scene, lower would let "
-                "flat ground shadow itself (acne)",
-            )
-        return Uniforms({"shadow_map_size": effect.map_size, "shadow_bias": bias}, notes=notes)
+        bias = shadow_bias(effect.bias, effect.map_size, ctx.scene_radius)
+        return Uniforms({"shadow_map_size": effect.map_size, **bias})
 
 
 RULE = SoftShadowsRule()

@@ -73,7 +73,13 @@ class SoftShadows(Strict):
         2048, ge=16, le=16384, description="Width and height of the shadow map, texels."
     )
     bias: float = Field(
-        0.05, ge=0.0, description="Depth offset against shadow acne, world units along the light."
+        0.05,
+        ge=0.0,
+        description="Constant depth offset against shadow acne, world units along the light. "
+        "Each pixel also gets 0.75 texel of its own depth slope to the light (tan of the angle "
+        "between its normal and the light, capped at 89 degrees), so 0 already keeps flat "
+        "faces clean at any angle; more hides specks at creases and lets light leak at every "
+        "occluder's foot (a strip of bias x cos(elevation)).",
     )
     kernel: Kernel = Field(
         default_factory=Kernel,

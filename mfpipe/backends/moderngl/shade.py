@@ -60,6 +60,8 @@ class ShadePass:
         if self.shadow is not None:
             program["light_view_proj"].write(mat4(frame.light_view_proj))
             program["shadow_bias"].value = plan.shadow_bias
+            program["shadow_slope_bias"].value = plan.shadow_slope_bias
+            program["shadow_max_slope"].value = plan.shadow_max_slope
             self.shadow.map.use(4)
         self.framebuffer.use()
         self.ctx.enable_only(moderngl.NOTHING)

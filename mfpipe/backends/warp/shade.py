@@ -4,9 +4,10 @@ The shading formula of mfpipe.conventions, the one place the warp backend writes
   rgb = albedo * (ambient * ao + intensity * max(dot(n, l), 0) * s), alpha 1;
 ao = 1 without an SSAO pass, s = 1 without a shadow pass. Shadow test: q = L [P, 1] summed as
 ((L0 x + L1 y) + L2 z) + L3, t = floor((q.xy + 1) * 0.5 * S); s = 1 if t is outside the map or
-q.z + bias >= map[t] (reversed-Z), else 0. Uncovered pixels get the background, alpha 1. The
-GLSL shader writes the same order under `precise`, so both backends take the same texel and
-the same side of every depth comparison.
+q.z + bias >= map[t] (reversed-Z), else 0, with bias = constant + slope * tan, c = (n0 l0 +
+n1 l1) + n2 l2, tan = min(sqrt(max(1 - c c, 0)) / c, max_slope) (max_slope where c <= 0).
+Uncovered pixels get the background, alpha 1. The GLSL shader writes the same order under
+`precise`, so both backends take the same texel and the same side of every depth comparison.
 """
 
 from __future__ import annotations
@@ -45,6 +46,8 @@ def shade(
     map_size: int,
     light_view_proj: wp.mat44,
     shadow_bias: float,
+    shadow_slope_bias: float,
+    shadow_max_slope: float,
     light_dir: wp.vec3,
     intensity: float,
     ambient: float,
@@ -62,6 +65,7 @@ def shade(
     if has_ao != 0:
         occlusion = ao[i]
     s = wp.float32(1.0)
+    n = normal[i]
     if map_size > 0:
         q = light_point(light_view_proj, p)
         size = float(map_size)
@@ -69,9 +73,13 @@ def shade(
         ty = wp.floor((q[1] + 1.0) * 0.5 * size)
         if tx >= 0.0 and ty >= 0.0 and tx < size and ty < size:
             stored = bits_float(shadow_map[int(ty) * map_size + int(tx)])
-            if not (q[2] + shadow_bias >= stored):
+            c = (n[0] * light_dir[0] + n[1] * light_dir[1]) + n[2] * light_dir[2]
+            slope = shadow_max_slope
+            if c > 0.0:
+                slope = wp.min(wp.sqrt(wp.max(1.0 - c * c, 0.0)) / c, shadow_max_slope)
+            if not (q[2] + (shadow_bias + shadow_slope_bias * slope) >= stored):
                 s = 0.0
-    lit = ambient * occlusion + intensity * wp.max(wp.dot(normal[i], light_dir), 0.0) * s
+    lit = ambient * occlusion + intensity * wp.max(wp.dot(n, light_dir), 0.0) * s
     rgb = albedo[i] * lit
     frame[i] = wp.vec4(rgb[0], rgb[1], rgb[2], 1.0)
 
@@ -111,6 +119,7 @@ class ShadePass:
         self.launcher.pixels(shade, height, width, [
             g.albedo, g.normal, g.position, ao, int(self.ssao is not None), shadow_map, map_size,
             mat44(frame.light_view_proj), float(np.float32(plan.shadow_bias)),
+            float(np.float32(plan.shadow_slope_bias)), float(np.float32(plan.shadow_max_slope)),
             wp.vec3(*frame.light_dir.tolist()), float(np.float32(plan.light_intensity)),
             float(np.float32(plan.light_ambient)), wp.vec3(*np.float32(plan.background).tolist()),
             self.frame])

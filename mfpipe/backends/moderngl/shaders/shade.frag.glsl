@@ -4,7 +4,10 @@
 // ao = 1 without an SSAO pass (HAS_SSAO 0), s = 1 without a shadow pass (HAS_SHADOW 0).
 // Shadow test: q = L [P, 1] summed as ((L0 x + L1 y) + L2 z) + L3 (`precise`: every operation
 // rounded on its own, in this order, on every driver), t = floor((q.xy + 1) * 0.5 * S); s = 1
-// if t is outside the map or q.z + bias >= map[t] (reversed-Z), else 0. Uncovered pixels get
+// if t is outside the map or q.z + bias >= map[t] (reversed-Z), else 0, with
+// bias = constant + slope * tan, c = (n.x l.x + n.y l.y) + n.z l.z,
+// tan = min(sqrt(max(1 - c c, 0)) / c, max_slope) (max_slope where c <= 0): the bias follows
+// the pixel's slope to the light (mfpipe.effects.soft_shadows.shadow_bias). Uncovered pixels get
 // the background, alpha 1.
 
 uniform sampler2D position_map;  // xyz world position, w = face index + 1 (0: background)
@@ -19,6 +22,8 @@ uniform sampler2D ao_map;
 uniform sampler2D shadow_map;
 uniform mat4 light_view_proj;
 uniform float shadow_bias;
+uniform float shadow_slope_bias;
+uniform float shadow_max_slope;
 #endif
 
 out vec4 frame;
@@ -48,7 +53,12 @@ void main() {
     precise vec2 t = floor((q.xy + 1.0) * 0.5 * map_size);
     if (all(greaterThanEqual(t, vec2(0.0))) && all(lessThan(t, vec2(map_size)))) {
         float stored = texelFetch(shadow_map, ivec2(t), 0).r;
-        precise float biased = q.z + shadow_bias;
+        precise float c = (n.x * light_dir.x + n.y * light_dir.y) + n.z * light_dir.z;
+        precise float slope = shadow_max_slope;
+        if (c > 0.0) {
+            slope = min(sqrt(max(1.0 - c * c, 0.0)) / c, shadow_max_slope);
+        }
+        precise float biased = q.z + (shadow_bias + shadow_slope_bias * slope);
         s = (biased >= stored) ? 1.0 : 0.0;
     }
 #endif
