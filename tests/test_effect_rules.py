@@ -69,23 +69,24 @@ EDGE = {
 }
 """Small pipelines for each branch a rule takes (still effects, n = 1, orders and seeds)."""
 OLD_PLANS = {
-    "example:bench_large": "19b3213be80443d5",
-    "example:bench_medium": "56f85a8940281708",
-    "example:bench_small": "d60088cf7259abb2",
-    "example:montreal": "37432c6ca68c82cb",
-    "example:software_map": "cc18203309621818",
-    "example:voronoi": "108a006cd573d0fb",
-    "edge:nothing": "2cedcd35586fd6d7",
-    "edge:coc_zero": "2f50d50af2cde743",
-    "edge:hard_light": "63979443056bab71",
-    "edge:ssao_sequential_seeded": "6162b0727195c34d",
-    "edge:kernels": "846a2803b46c684c",
-    "edge:one_frame": "d35e73806e59d8a3",
-    "edge:rgba8": "60f089ee96406b6a",
-    "edge:disabled": "2daedfa4d8b56305",
+    "example:bench_large": "c1fed866a24b478e",
+    "example:bench_medium": "ff9d4e61c52804a7",
+    "example:bench_small": "d96f1a12245e9122",
+    "example:montreal": "4425f12431edf348",
+    "example:software_map": "3b1c908f6bdb9cf6",
+    "example:voronoi": "5dd25feeb84e8dc6",
+    "edge:nothing": "ad96a3b713f0c68f",
+    "edge:coc_zero": "dcf63c499f0cd1ab",
+    "edge:hard_light": "37340aac3406d866",
+    "edge:ssao_sequential_seeded": "b2b9f67675389ba6",
+    "edge:kernels": "f68ec62f78157df2",
+    "edge:one_frame": "45505472fe320c3c",
+    "edge:rgba8": "11fb10d62a4995fa",
+    "edge:disabled": "54ed7e8a5ac38bcf",
 }
 """digest() of each case's plan as planned by make_plan's isinstance chain (commit a792171), on
-this machine; `python -m tests.test_effect_rules` prints the current ones."""
+this machine, then with the shadow bias's slope term (its two Plan fields and the constant's
+rounding room); `python -m tests.test_effect_rules` prints the current ones."""
 
 
 def edge_pipeline(name: str) -> dict:
