@@ -59,7 +59,10 @@ def shadow_bias(bias: float, map_size: int, radius: float) -> dict[str, float]:
     MAX_SLOPE_ANGLE = 89 degrees (tan 57.3): a steeper receiver gets under 1.75 % of the light,
     so acne there is at most that dark, while an unbounded term lets light leak along grazing
     walls (peter-panning). The user's bias (world units along the light) and SHADOW_ROUNDING
-    are added as the constant.
+    are added as the constant. A normal offset (the lookup moved 0.75 texel along n) removes
+    the acne too, but it shifts every shadow edge on a slanted receiver: it let through 1 to
+    2.5 % of the shadowed wall pixels at 60 and 80 degrees where this term lets through 0.2 %
+    (the scene of tests/test_hard_shadow_slopes.py, grazing sun, 1024 and 2048 texels).
     """
     return {
         "shadow_bias": bias / (2.0 * radius) + SHADOW_ROUNDING,
