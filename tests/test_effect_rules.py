@@ -69,24 +69,24 @@ EDGE = {
 }
 """Small pipelines for each branch a rule takes (still effects, n = 1, orders and seeds)."""
 OLD_PLANS = {
-    "example:bench_large": "de9edc19c9a0a027",
-    "example:bench_medium": "1a66a9e3e932254b",
-    "example:bench_small": "48eda5185598279f",
-    "example:montreal": "d7a0f85c9096454b",
-    "example:software_map": "e6481fdda7fbb6f8",
-    "example:voronoi": "193db4494caadb6b",
-    "edge:nothing": "2cedcd35586fd6d7",
-    "edge:coc_zero": "2f50d50af2cde743",
-    "edge:hard_light": "2bf26423a2f93377",
-    "edge:ssao_sequential_seeded": "6162b0727195c34d",
-    "edge:kernels": "27c0a926a1d891d8",
-    "edge:one_frame": "d35e73806e59d8a3",
-    "edge:rgba8": "7bb4e0aa3338fe5c",
-    "edge:disabled": "bcb4d9c42620e0aa",
+    "example:bench_large": "fe775c47f3eb980f",
+    "example:bench_medium": "a2955b2e8cb40e8f",
+    "example:bench_small": "33c9589cac3a4a32",
+    "example:montreal": "a4ac4e86d290ab70",
+    "example:software_map": "7afe853435e71647",
+    "example:voronoi": "5813ff1576335ccf",
+    "edge:nothing": "ad96a3b713f0c68f",
+    "edge:coc_zero": "dcf63c499f0cd1ab",
+    "edge:hard_light": "308b9ad597c70f5f",
+    "edge:ssao_sequential_seeded": "b2b9f67675389ba6",
+    "edge:kernels": "3a5868a5f12ee1bb",
+    "edge:one_frame": "45505472fe320c3c",
+    "edge:rgba8": "421e52cc9f75c424",
+    "edge:disabled": "2859d15a2d57c86c",
 }
 """digest() of each case's plan as planned by make_plan's isinstance chain (commit a792171), on
-this machine, with the kernels centred and Poisson thrown on the torus (commit 48de32b moved
-every jittered plan); `python -m tests.test_effect_rules` prints the current ones."""
+this machine, then with the kernels centred and Poisson thrown on the torus (48de32b) and the
+shadow bias's slope term (edd90a1); `python -m tests.test_effect_rules` prints the current ones."""
 
 
 def edge_pipeline(name: str) -> dict:
@@ -135,6 +135,8 @@ def digest(plan: Plan) -> str:
         plan.light_ambient,
         plan.shadow_map_size,
         plan.shadow_bias.hex() if isinstance(plan.shadow_bias, float) else plan.shadow_bias,
+        plan.shadow_slope_bias.hex(),
+        plan.shadow_max_slope.hex(),
         plan.ssao_radius,
         plan.ssao_bias,
         plan.ssao_intensity,
