@@ -1,0 +1,51 @@
+"""An independent ray-traced reference: what the progressive effects converge to, by rays.
+
+It shares only inputs with the rasterizers (the prepared scene, the camera framing, the effects'
+parameters; modules: setup, samples, kernels, trace) and evaluates each effect's limit by
+Monte Carlo integration over one warp BVH (``wp.Mesh``, cpu device):
+
+* anti-aliasing: rays over the pixel box (box filter: the exact pixel-area coverage);
+* depth of field: the thin lens, uniform over a lens disc of radius coc * focal distance,
+  focused on the plane at the focal distance (view depth);
+* soft shadows: the visibility of the light's disc (directions axis + tan(angular radius) *
+  a point uniform on the unit disc, as the soft-shadows rule jitters the light); a light of
+  radius 0 gives the hard shadow;
+* SSAO: world-space ambient obscurance. With P a surface point, n its normal and, for each
+  direction w of the hemisphere over n, Q(w) the first surface point along the ray from P
+  (v = Q - P),
+
+      A(P) = (1/pi) * integral over the hemisphere of term(v(w)) dw,
+      term(v) = max(1 - v.v / r^2, 0)^3 * max(v.n - bias, 0) / sqrt(v.v + eps r^2)
+
+  (term = 0 where nothing lies within the radius r along w), ao = clamp(1 - intensity A, 0, 1):
+  the radius, falloff, bias, eps and intensity of mfpipe.conventions.ssao_reference. Since
+  term is the falloff times about cos(w, n), A is the cosine-weighted obscurance of Zhukov et
+  al. that Alchemy AO (McGuire et al. 2011, the SSAO the paper uses) estimates: 1 where every
+  direction is blocked right at P, 0 on open ground. Alchemy's screen-space sum is a Monte
+  Carlo estimate of this integral with the depth buffer standing in for the scene; it differs
+  from A where the depth buffer cannot see what blocks P (geometry behind the visible layer or
+  off screen) and because its samples are spread by screen distance (alpha uniform along the
+  spiral radius), not by solid angle. That difference is SSAO's own error, which this
+  reference exists to show; the kernel estimates A with cosine-distributed directions.
+
+Shading is mfpipe.conventions' formula, rgb = albedo (ambient ao + intensity E), with E the
+light's mean of max(n.l, 0) times visibility. Clip planes are not modelled (auto ones are
+fitted to clip nothing).
+"""
+
+from __future__ import annotations
+
+from mfpipe.raytrace.settings import DEFAULT, Result, Settings
+from mfpipe.raytrace.setup import MODELS, Model, model, unmodelled
+from mfpipe.schemas import Pipeline
+
+
+def render(pipeline: Pipeline | dict | str, settings: Settings = DEFAULT) -> Result:
+    """Ray-trace a pipeline with every effect it enables (mfpipe.raytrace.trace.render); warp
+    is imported on the first call, not with this package."""
+    from mfpipe.raytrace import trace
+
+    return trace.render(pipeline, settings)
+
+
+__all__ = ["DEFAULT", "MODELS", "Model", "Result", "Settings", "model", "render", "unmodelled"]

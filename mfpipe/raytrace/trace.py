@@ -1,0 +1,129 @@
+"""Render a pipeline by ray tracing on warp's cpu device: one BVH, row bands on a thread pool.
+
+The image follows the output convention of Renderer.image(): linear RGBA float32, top row
+first, alpha 1. Same pipeline and Settings give the same image bit for bit (fixed tables and
+hashes; bands write disjoint pixels, each pixel summed in one fixed order).
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from concurrent.futures import ThreadPoolExecutor
+from itertools import pairwise
+
+import numpy as np
+
+from mfpipe import conventions as cv
+from mfpipe.backends.warp.context import warp
+from mfpipe.contract import PreparedScene
+from mfpipe.loader import load
+from mfpipe.prepare import prepare_scene
+from mfpipe.raytrace import kernels
+from mfpipe.raytrace.samples import kronecker
+from mfpipe.raytrace.settings import DEFAULT, Result, Settings
+from mfpipe.raytrace.setup import Model, model
+from mfpipe.schemas import Pipeline
+
+SURFACE_OFFSET = 1e-5
+"""Secondary rays start this share of the scene's diagonal off the surface (float32 room)."""
+BANDS_PER_WORKER = 4
+"""Row bands per CPU thread (rows differ in cost: sky is cheap)."""
+
+
+def _vec3(wp, v: np.ndarray):
+    return wp.vec3(*np.asarray(v, np.float32).tolist())
+
+
+def _structs(wp, m: Model, settings: Settings) -> tuple:
+    """The kernel's Camera, Light and Occlusion structs of a model."""
+    cam = kernels.Camera()
+    view = m.camera.view
+    cam.eye = _vec3(wp, m.camera.eye)
+    cam.side, cam.up, cam.back = (_vec3(wp, view[k, :3]) for k in range(3))
+    width, height = m.size
+    tan_half = np.tan(np.radians(m.camera.fov) / 2.0)
+    cam.tan_x, cam.tan_y = float(tan_half * width / height), float(tan_half)
+    cam.width, cam.height = width, height
+    cam.jitter = int(m.jitter)
+    cam.focal, cam.lens_radius = float(m.focal_distance), float(m.lens_radius)
+    light = kernels.Light()
+    t1, t2 = cv.orthonormal_basis(m.light_axis)
+    light.axis, light.t1, light.t2 = _vec3(wp, m.light_axis), _vec3(wp, t1), _vec3(wp, t2)
+    light.spread, light.shadows = float(m.light_spread), int(m.shadows)
+    light.intensity, light.ambient = float(m.intensity), float(m.ambient)
+    occ = kernels.Occlusion()
+    radius, bias, intensity = m.occlusion or (1.0, 0.0, 0.0)
+    occ.enabled = int(m.occlusion is not None)
+    occ.radius, occ.bias, occ.intensity = float(radius), float(bias), float(intensity)
+    occ.epsilon2 = float(cv.SSAO_EPSILON * radius * radius)
+    return cam, light, occ
+
+
+def _tables(wp, m: Model, settings: Settings) -> tuple:
+    """The R_d sample tables: primary (sub-pixel, lens), light disc, hemisphere."""
+    light_count = settings.light_samples if m.shadows and m.light_spread > 0.0 else 1
+    return (
+        wp.array(kronecker(settings.rays, 4).astype(np.float32), dtype=wp.vec4, device="cpu"),
+        wp.array(kronecker(light_count, 2).astype(np.float32), dtype=wp.vec2, device="cpu"),
+        wp.array(kronecker(settings.ao_samples, 2).astype(np.float32), dtype=wp.vec2, device="cpu"),
+    )
+
+
+def trace_scene(scene: PreparedScene, m: Model, settings: Settings = DEFAULT) -> Result:
+    """Ray-trace a prepared scene under a model (see mfpipe.raytrace.kernels)."""
+    wp = warp()
+    wp.load_module(kernels, device="cpu")  # once, before the threads launch it
+    started = time.perf_counter()
+    width, height = m.size
+    points = wp.array(scene.positions.reshape(-1, 3), dtype=wp.vec3, device="cpu")
+    indices = wp.array(np.arange(points.shape[0], dtype=np.int32), dtype=wp.int32, device="cpu")
+    mesh = wp.Mesh(points=points, indices=indices)
+    normals = wp.array(scene.normals, dtype=wp.vec3, device="cpu")
+    colors = wp.array(scene.colors, dtype=wp.vec3, device="cpu")
+    cam, light, occ = _structs(wp, m, settings)
+    primary, light_table, ao_table = _tables(wp, m, settings)
+    out = wp.zeros(width * height, dtype=wp.vec3, device="cpu")
+    hits = wp.zeros(width * height, dtype=int, device="cpu")
+    offset = SURFACE_OFFSET * max(float(np.linalg.norm(scene.bounds[1] - scene.bounds[0])), 1e-6)
+    inputs = [
+        mesh.id,
+        normals,
+        colors,
+        cam,
+        light,
+        occ,
+        primary,
+        light_table,
+        ao_table,
+        _vec3(wp, m.background),
+        offset,
+        settings.seed,
+    ]
+
+    def band(rows: tuple[int, int]) -> None:
+        wp.launch(
+            kernels.trace,
+            dim=(rows[1] - rows[0]) * width,
+            inputs=[*inputs, rows[0] * width, out, hits],
+            device="cpu",
+        )
+
+    workers = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else 1
+    pieces = max(1, min(height, workers * BANDS_PER_WORKER))
+    edges = [height * k // pieces for k in range(pieces + 1)]
+    with ThreadPoolExecutor(max(1, workers)) as pool:
+        list(pool.map(band, [(a, b) for a, b in pairwise(edges) if b > a]))
+    rgb = out.numpy().reshape(height, width, 3)
+    seconds = time.perf_counter() - started
+    secondary = light_table.shape[0] * int(light.shadows) + ao_table.shape[0] * occ.enabled
+    rays = width * height * settings.rays + int(hits.numpy().sum(dtype=np.int64)) * secondary
+    image = np.concatenate([rgb, np.ones((height, width, 1), np.float32)], axis=-1)
+    return Result(np.ascontiguousarray(image[::-1], np.float32), rays, seconds)
+
+
+def render(pipeline: Pipeline | dict | str, settings: Settings = DEFAULT) -> Result:
+    """Ray-trace a pipeline (a Pipeline, its data or a file) with every effect it enables."""
+    pipeline = load(pipeline)
+    scene = prepare_scene(pipeline.scene)
+    return trace_scene(scene, model(pipeline, scene), settings)
