@@ -22,7 +22,7 @@ class AntiAliasingRule(EffectRule):
     streams = ("ndc_offset",)
     reruns = ("geometry",)
     sweeps = (KERNEL_SWEEP,)
-    reference = "supersampled"
+    reference = "raytraced"
 
     def samples(
         self, effect: AntiAliasing, ctx: Context, samples: FrameSamples

@@ -23,7 +23,7 @@ class DepthOfFieldRule(EffectRule):
     still_note = "depth_of_field has coc = 0: no lens offsets are planned"
     reruns = ("geometry",)
     sweeps = (KERNEL_SWEEP,)
-    reference = "thin_lens"
+    reference = "raytraced"
 
     def varying(self, effect: DepthOfField, pipeline: Pipeline) -> frozenset[str]:
         return frozenset(self.streams) if effect.coc > 0.0 else frozenset()

@@ -75,6 +75,7 @@ class SoftShadowsRule(EffectRule):
         ),
     )
     reruns = ("shadow",)
+    reference = "raytraced"
     sweeps = (
         KERNEL_SWEEP,
         Sweep("shadow_map", (512, 1024, 2048, 4096), ("map_size",), moves_limit=True),

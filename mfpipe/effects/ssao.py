@@ -27,6 +27,7 @@ class SSAORule(EffectRule):
         ),
     )
     reruns = ("ssao",)
+    reference = "raytraced"
     sweeps = (
         Sweep("ssao_samples", (2, 4, 8, 16), ("samples_per_frame",), "m={}", moves_limit=True),
     )
