@@ -3,14 +3,16 @@
 Written from mfpipe.conventions alone (nothing of the rasterizers' transforms, raster or shade
 code). Per pixel (window x, y, row 0 at the bottom) and primary ray k:
 
-* sub-pixel point (x + u, y + v) with (u, v) the rotated table point (anti-aliasing: the pixel
-  box, the box filter's exact coverage in the limit) or (0.5, 0.5) (the pixel centre);
+* sub-pixel point (x + u, y + v) with (u, v) the rotated table point k (anti-aliasing: the
+  pixel box, the box filter's exact coverage in the limit) or (0.5, 0.5) (the pixel centre);
 * the pinhole direction ``D = x_ndc tan_x side + y_ndc tan_y up - back`` and, with a lens of
   radius R (the depth-of-field rule's coc * focal distance), a lens point ``L = R disc(p)``
-  in the view plane: the ray runs from ``eye + L`` through ``eye + f D``, the point on the
-  focal plane (view depth f) that the pinhole ray meets (the thin lens);
-* the nearest front face (back faces are passed through: the rasterizers cull them); its face
-  normal n and albedo; the background colour where no front face is hit;
+  in the view plane (p the table point paired with k, see partner, rotated): the ray runs
+  from ``eye + L`` through ``eye + f D``, the point on the focal plane (view depth f) that
+  the pinhole ray meets (the thin lens);
+* the nearest front face (back faces are passed through: the rasterizers cull them; a face
+  wound both ways shows its front, mfpipe.raytrace.scene); its face normal n and albedo; the
+  background colour where no front face is hit;
 * ``rgb = albedo (ambient ao + intensity E)``: E the mean over light samples of
   ``max(n . l_j, 0) V(P, l_j)`` (V = 1 when no face lies along l_j from P; without shadows
   V = 1 and l the light's axis), ao the world-space obscurance of the mfpipe.raytrace docstring.
@@ -95,6 +97,31 @@ def shift(seed: int, stream: int, pixel: int, k: int) -> wp.vec2:
     """The toroidal shift of one table for one pixel and primary ray (uniform in [0, 1)^2)."""
     h = pcg(pcg(pcg(wp.uint32(seed) + wp.uint32(stream)) + wp.uint32(pixel)) + wp.uint32(k))
     return wp.vec2(unit(h), unit(pcg(h)))
+
+
+@wp.func
+def coprime(a: int, b: int) -> bool:
+    """Whether gcd(a, b) = 1 (Euclid)."""
+    x = wp.int32(a)
+    y = wp.int32(b)
+    while y != 0:
+        t = x % y
+        x = y
+        y = t
+    return x == 1
+
+
+@wp.func
+def partner(seed: int, pixel: int, k: int, count: int) -> int:
+    """The lens point paired with sub-pixel point k of a pixel: k -> (a k + b) mod count, a
+    bijection with a (coprime to count) and b hashed per pixel, so that the two tables'
+    points are paired differently in every pixel (never lens point k with pixel point k)."""
+    h = pcg(pcg(wp.uint32(seed) + wp.uint32(4)) + wp.uint32(pixel))
+    a = wp.int32(h % wp.uint32(count))
+    while not coprime(a, count):
+        a = a + 1
+    b = wp.int64(pcg(h) % wp.uint32(count))
+    return wp.int32((wp.int64(a) * wp.int64(k) + b) % wp.int64(count))
 
 
 @wp.func
@@ -197,10 +224,11 @@ def trace(
     mesh: wp.uint64,
     normals: wp.array(dtype=wp.vec3),
     colors: wp.array(dtype=wp.vec3),
+    twins: wp.array(dtype=wp.int32),
     cam: Camera,
     light: Light,
     occ: Occlusion,
-    primary: wp.array(dtype=wp.vec4),
+    primary: wp.array(dtype=wp.vec2),
     light_table: wp.array(dtype=wp.vec2),
     ao_table: wp.array(dtype=wp.vec2),
     background: wp.vec3,
@@ -224,7 +252,7 @@ def trace(
         u = wp.float32(0.5)
         v = wp.float32(0.5)
         if cam.jitter != 0:
-            s = shift(seed, 0, i, k)
+            s = shift(seed, 0, i, 0)  # one rotation of the whole table per pixel
             u = rotate(table[0], s[0])
             v = rotate(table[1], s[1])
         ndc_x = 2.0 * (float(x) + u) / float(cam.width) - 1.0
@@ -233,8 +261,9 @@ def trace(
         origin = cam.eye
         ray = pinhole
         if cam.lens_radius > 0.0:
-            s = shift(seed, 1, i, k)
-            d = concentric(rotate(table[2], s[0]), rotate(table[3], s[1])) * cam.lens_radius
+            s = shift(seed, 1, i, 0)
+            q = primary[partner(seed, i, k, primary.shape[0])]
+            d = concentric(rotate(q[0], s[0]), rotate(q[1], s[1])) * cam.lens_radius
             lens = cam.side * d[0] + cam.up * d[1]
             origin = cam.eye + lens
             ray = pinhole * cam.focal - lens
@@ -244,15 +273,18 @@ def trace(
             hit = wp.mesh_query_ray(mesh, origin, ray, NO_HIT)
             if not hit.result:
                 break
-            if hit.sign > 0.0:
+            face = hit.face
+            if hit.sign <= 0.0:
+                face = twins[face]  # the front of a face wound both ways, else -1
+            if face >= 0:
                 p = origin + ray * hit.t
-                n = normals[hit.face]
+                n = normals[face]
                 lit = direct(mesh, p, n, light, light_table, shift(seed, 2, i, k), offset)
                 ao = wp.float32(1.0)
                 if occ.enabled != 0:
                     a = obscurance(mesh, p, n, occ, ao_table, shift(seed, 3, i, k), offset)
                     ao = wp.clamp(1.0 - occ.intensity * a, 0.0, 1.0)
-                colour = colors[hit.face] * (light.ambient * ao + light.intensity * lit)
+                colour = colors[face] * (light.ambient * ao + light.intensity * lit)
                 count += 1
                 break
             origin = origin + ray * (hit.t + offset)

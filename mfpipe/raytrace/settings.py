@@ -16,7 +16,7 @@ class Settings:
     """Sample counts of the ray tracer (per pixel: rays; per primary hit: the others)."""
 
     rays: int = 128
-    """Primary rays per pixel (sub-pixel and lens points, R_4)."""
+    """Primary rays per pixel (sub-pixel and lens points, R_2)."""
     light_samples: int = 2
     """Shadow rays over the light's disc per primary hit (1 for a hard light)."""
     ao_samples: int = 4

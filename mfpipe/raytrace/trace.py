@@ -21,6 +21,7 @@ from mfpipe.loader import load
 from mfpipe.prepare import prepare_scene
 from mfpipe.raytrace import kernels
 from mfpipe.raytrace.samples import kronecker
+from mfpipe.raytrace.scene import ray_scene
 from mfpipe.raytrace.settings import DEFAULT, Result, Settings
 from mfpipe.raytrace.setup import Model, model
 from mfpipe.schemas import Pipeline
@@ -61,10 +62,10 @@ def _structs(wp, m: Model, settings: Settings) -> tuple:
 
 
 def _tables(wp, m: Model, settings: Settings) -> tuple:
-    """The R_d sample tables: primary (sub-pixel, lens), light disc, hemisphere."""
+    """The R_2 sample tables: primary (sub-pixel and lens points), light disc, hemisphere."""
     light_count = settings.light_samples if m.shadows and m.light_spread > 0.0 else 1
     return (
-        wp.array(kronecker(settings.rays, 4).astype(np.float32), dtype=wp.vec4, device="cpu"),
+        wp.array(kronecker(settings.rays, 2).astype(np.float32), dtype=wp.vec2, device="cpu"),
         wp.array(kronecker(light_count, 2).astype(np.float32), dtype=wp.vec2, device="cpu"),
         wp.array(kronecker(settings.ao_samples, 2).astype(np.float32), dtype=wp.vec2, device="cpu"),
     )
@@ -76,20 +77,17 @@ def trace_scene(scene: PreparedScene, m: Model, settings: Settings = DEFAULT) ->
     wp.load_module(kernels, device="cpu")  # once, before the threads launch it
     started = time.perf_counter()
     width, height = m.size
-    points = wp.array(scene.positions.reshape(-1, 3), dtype=wp.vec3, device="cpu")
-    indices = wp.array(np.arange(points.shape[0], dtype=np.int32), dtype=wp.int32, device="cpu")
-    mesh = wp.Mesh(points=points, indices=indices)
-    normals = wp.array(scene.normals, dtype=wp.vec3, device="cpu")
-    colors = wp.array(scene.colors, dtype=wp.vec3, device="cpu")
+    rs = ray_scene(scene)
     cam, light, occ = _structs(wp, m, settings)
     primary, light_table, ao_table = _tables(wp, m, settings)
     out = wp.zeros(width * height, dtype=wp.vec3, device="cpu")
     hits = wp.zeros(width * height, dtype=int, device="cpu")
-    offset = SURFACE_OFFSET * max(float(np.linalg.norm(scene.bounds[1] - scene.bounds[0])), 1e-6)
+    offset = SURFACE_OFFSET * rs.diagonal
     inputs = [
-        mesh.id,
-        normals,
-        colors,
+        rs.mesh.id,
+        rs.normals,
+        rs.colors,
+        rs.twins,
         cam,
         light,
         occ,
