@@ -291,10 +291,11 @@ def test_the_same_settings_give_the_same_image_bit_for_bit() -> None:
     assert not np.array_equal(first, other)
 
 
-NO_SSAO_BOUND = 0.009
+NO_SSAO_BOUND = 0.006
 """RMSE of the ray-traced default scene without SSAO (160 x 90) against the 256-frame
-converged rasterizers: measured 0.0052 on both backends, made of both images' remaining noise
-(ray-traced against itself with another seed: 0.0026) and the shadow map's texels."""
+converged rasterizers: measured 0.0033 on both backends (49.7 dB), most of it the two images'
+remaining noise (the reference's own, between two seeds over sqrt 2: 0.0025), the rest the
+shadow map's texels and bias. With SSAO: 0.0163 (35.8 dB)."""
 
 
 def test_raytraced_default_scene_agrees_with_the_converged_rasterizer(backend: str) -> None:
