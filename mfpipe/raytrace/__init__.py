@@ -19,14 +19,18 @@ Monte Carlo integration over one warp BVH (``wp.Mesh``, cpu device):
 
   (term = 0 where nothing lies within the radius r along w), ao = clamp(1 - intensity A, 0, 1):
   the radius, falloff, bias, eps and intensity of mfpipe.conventions.ssao_reference. Since
-  term is the falloff times about cos(w, n), A is the cosine-weighted obscurance of Zhukov et
-  al. that Alchemy AO (McGuire et al. 2011, the SSAO the paper uses) estimates: 1 where every
-  direction is blocked right at P, 0 on open ground. Alchemy's screen-space sum is a Monte
-  Carlo estimate of this integral with the depth buffer standing in for the scene; it differs
-  from A where the depth buffer cannot see what blocks P (geometry behind the visible layer or
-  off screen) and because its samples are spread by screen distance (alpha uniform along the
-  spiral radius), not by solid angle. That difference is SSAO's own error, which this
-  reference exists to show; the kernel estimates A with cosine-distributed directions.
+  term is the falloff times about cos(w, n), A is the cosine-weighted obscurance (Zhukov et
+  al.; the integral Alchemy AO, McGuire et al. 2011, the SSAO the paper uses, derives its sum
+  from): 1 where every direction is blocked right at P, 0 on open ground, the same scale as
+  the SSAO sum (1 when every sample lies on an occluder along n). It is what SSAO would give
+  if its samples covered the hemisphere by solid angle and saw all geometry. Its screen-space
+  sum falls short of A in two ways, which are SSAO's error and what this reference shows:
+  the depth buffer hides what blocks P (geometry behind the visible layer or off screen), and
+  the samples are spread over the screen disc by distance (alpha uniform along the spiral
+  radius) and weighted by cos, not by solid angle, so occluders next to P (a wall at its
+  foot) count for their small screen area rather than their large solid angle: at the foot
+  of a wall in full view, 1 - ao is about 0.11 from converged SSAO and 0.32 from A (radius
+  1, intensity 1). The kernel estimates A with cosine-distributed directions.
 
 Shading is mfpipe.conventions' formula, rgb = albedo (ambient ao + intensity E), with E the
 light's mean of max(n.l, 0) times visibility. Clip planes are not modelled (auto ones are
