@@ -33,10 +33,11 @@ BANDS_PER_WORKER = 4
 
 
 def _vec3(wp, v: np.ndarray):
+    """A warp vec3 of a float64 vector (rounded to float32)."""
     return wp.vec3(*np.asarray(v, np.float32).tolist())
 
 
-def _structs(wp, m: Model, settings: Settings) -> tuple:
+def _structs(wp, m: Model) -> tuple:
     """The kernel's Camera, Light and Occlusion structs of a model."""
     cam = kernels.Camera()
     view = m.camera.view
@@ -78,7 +79,7 @@ def trace_scene(scene: PreparedScene, m: Model, settings: Settings = DEFAULT) ->
     started = time.perf_counter()
     width, height = m.size
     rs = ray_scene(scene)
-    cam, light, occ = _structs(wp, m, settings)
+    cam, light, occ = _structs(wp, m)
     primary, light_table, ao_table = _tables(wp, m, settings)
     out = wp.zeros(width * height, dtype=wp.vec3, device="cpu")
     hits = wp.zeros(width * height, dtype=int, device="cpu")
