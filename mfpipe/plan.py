@@ -10,6 +10,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import warnings
+from typing import Any
 
 import numpy as np
 
@@ -119,14 +120,27 @@ def _frame_count(pipeline: Pipeline, varying: set[str], notes: list[str]) -> int
     return n
 
 
+def _simulated(pipeline: Pipeline, notes: list[str]) -> list[tuple[EffectRule, Any]]:
+    """The enabled effects that can change the image; each one pruned as a no-op (its rule
+    says why) gets a note."""
+    simulated = []
+    for rule, effect in effects.enabled(pipeline):
+        reason = rule.no_op(effect, pipeline)
+        if reason is None:
+            simulated.append((rule, effect))
+        else:
+            notes.append(f"{rule.type} is not simulated: {reason}")
+    return simulated
+
+
 def make_plan(pipeline: Pipeline, scene: PreparedScene) -> Plan:
     """Plan the passes, samples and uniforms of a pipeline for a prepared scene.
 
     Each enabled effect's rule (mfpipe.effects) says what it varies, then gives its samples,
     passes and uniforms; the core adds geometry, shading and accumulation and picks n.
     """
-    active = effects.enabled(pipeline)
     notes: list[str] = list(scene.notes)
+    active = _simulated(pipeline, notes)
     varying: set[str] = set()
     for rule, effect in active:
         streams = rule.varying(effect, pipeline)
@@ -134,7 +148,9 @@ def make_plan(pipeline: Pipeline, scene: PreparedScene) -> Plan:
         if not streams and rule.still_note:
             notes.append(rule.still_note)
     n = _frame_count(pipeline, varying, notes)
-    ctx = Context(pipeline, scene, n, frozenset(varying) if n > 1 else frozenset())
+    camera = camera_setup(pipeline, scene)
+    ctx = Context(pipeline, scene, n, frozenset(varying) if n > 1 else frozenset(), camera)
+    notes.extend(note for rule, effect in active if (note := rule.below_output(effect, ctx)))
     light = pipeline.scene.light
     samples = _still_samples(n, light.direction)
     for rule, effect in active:
@@ -152,7 +168,7 @@ def make_plan(pipeline: Pipeline, scene: PreparedScene) -> Plan:
         passes=_passes([rule for rule, _ in active], pipeline.accumulation.format),
         varying=ctx.varying,
         samples=samples,
-        camera=camera_setup(pipeline, scene),
+        camera=camera,
         accumulation_format=pipeline.accumulation.format,
         rounding=pipeline.accumulation.rounding,
         rounding_seed=pipeline.accumulation.seed,

@@ -15,7 +15,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from mfpipe.contract import FrameSamples, Pass, PreparedScene
+from mfpipe.contract import CameraSetup, FrameSamples, Pass, PreparedScene
 from mfpipe.kernels import KINDS
 from mfpipe.schemas import Pipeline
 
@@ -30,12 +30,28 @@ class Context:
     """The planned n (1 when nothing varies)."""
     varying: frozenset[str]
     """The streams that vary per frame in this plan (empty when n = 1)."""
+    camera: CameraSetup | None = None
+    """The resolved camera (make_plan gives it; rules read it for on-screen sizes)."""
 
     @property
     def scene_radius(self) -> float:
         """Half the diagonal of everything drawn (the light's map is fitted to this sphere)."""
         bounds = self.scene.bounds
         return max(0.5 * float(np.linalg.norm(bounds[1] - bounds[0])), 1e-6)
+
+    def view_depths(self) -> tuple[float, float]:
+        """The nearest and farthest view depth of the scene's bounding box, within the clip
+        planes: the range on-screen sizes are taken over (needs camera)."""
+        if self.camera is None:
+            raise ValueError("view_depths needs the Context's camera")
+        lo, hi = self.scene.bounds
+        corners = np.array(
+            [[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])],
+            np.float64,
+        )
+        depth = -(corners @ self.camera.view[2, :3] + self.camera.view[2, 3])
+        near, far = self.camera.near, self.camera.far
+        return float(np.clip(depth.min(), near, far)), float(np.clip(depth.max(), near, far))
 
 
 @dataclass(frozen=True)
@@ -76,6 +92,9 @@ def _set(data: dict, path: tuple[str, ...], value: object) -> dict:
     head, *rest = path
     return {**data, head: _set(data[head], tuple(rest), value) if rest else value}
 
+
+LEAST_VISIBLE_BLUR = 0.1
+"""Pixels: a blur (lens or penumbra) narrower than this everywhere is noted as below the output."""
 
 KERNEL_SWEEP = Sweep("kernel", KINDS, ("kernel", "type"))
 """Every jittered effect's kernel type (the kernel vocabulary of mfpipe.schemas.kernel)."""
@@ -118,3 +137,14 @@ class EffectRule:
     def uniforms(self, effect: Any, ctx: Context, samples: FrameSamples) -> Uniforms:
         """The Plan fields (per-pass uniforms) and notes it contributes."""
         return Uniforms()
+
+    def no_op(self, effect: Any, pipeline: Pipeline) -> str | None:
+        """Why this enabled effect cannot change any pixel (the planner then plans nothing for
+        it and notes the reason), or None when it can. Only exact no-ops: the image with the
+        effect pruned must equal the image with it simulated."""
+        return None
+
+    def below_output(self, effect: Any, ctx: Context) -> str | None:
+        """A note when the effect is simulated but its largest change is under what the output
+        can show (e.g. a blur under a tenth of a pixel), or None."""
+        return None

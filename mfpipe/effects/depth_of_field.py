@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 
 from mfpipe.contract import FrameSamples
-from mfpipe.effects.base import KERNEL_SWEEP, Context, EffectRule
+from mfpipe.effects.base import KERNEL_SWEEP, LEAST_VISIBLE_BLUR, Context, EffectRule
 from mfpipe.kernels import disc_kernel
 from mfpipe.schemas import DepthOfField, Pipeline
 
@@ -35,6 +35,24 @@ class DepthOfFieldRule(EffectRule):
             return {}
         k = effect.kernel
         return {"coc": effect.coc * disc_kernel(k.type, ctx.frames, k.seed, k.order, STREAM)}
+
+    def below_output(self, effect: DepthOfField, ctx: Context) -> str | None:
+        """A point at view depth d moves by coc * (f - d) in view space, on screen
+        coc * |f / d - 1| * proj_scale px: largest at the nearest or the farthest depth."""
+        if "coc" not in ctx.varying:
+            return None
+        assert ctx.camera is not None
+        nearest, farthest = ctx.view_depths()
+        focal = ctx.camera.focal_distance
+        spread = max(abs(focal / nearest - 1.0), abs(focal / farthest - 1.0))
+        pixels = effect.coc * spread * ctx.camera.proj_scale
+        if pixels >= LEAST_VISIBLE_BLUR:
+            return None
+        return (
+            f"depth_of_field blurs by at most {pixels:.2g} px (under "
+            f"{LEAST_VISIBLE_BLUR:g} px) over this scene's depths: simulated, but hardly "
+            "visible"
+        )
 
 
 RULE = DepthOfFieldRule()

@@ -13,7 +13,14 @@ import numpy as np
 
 from mfpipe import conventions as cv
 from mfpipe.contract import FrameSamples, Pass, PreparedScene
-from mfpipe.effects.base import KERNEL_SWEEP, Context, EffectRule, Sweep, Uniforms
+from mfpipe.effects.base import (
+    KERNEL_SWEEP,
+    LEAST_VISIBLE_BLUR,
+    Context,
+    EffectRule,
+    Sweep,
+    Uniforms,
+)
 from mfpipe.kernels import disc_kernel
 from mfpipe.schemas import Pipeline, SoftShadows
 
@@ -110,6 +117,31 @@ class SoftShadowsRule(EffectRule):
                 "flat ground shadow itself (acne)",
             )
         return Uniforms({"shadow_map_size": effect.map_size, "shadow_bias": bias}, notes=notes)
+
+    def no_op(self, effect: SoftShadows, pipeline: Pipeline) -> str | None:
+        """The shadow test s scales only the sun term intensity * max(n.l, 0) * s, so with
+        intensity 0 neither s nor the light's jittered direction can change a pixel."""
+        if pipeline.scene.light.intensity == 0.0:
+            return "the light has intensity 0 (ambient only): there is no sun term to shadow"
+        return None
+
+    def below_output(self, effect: SoftShadows, ctx: Context) -> str | None:
+        """A penumbra is at most 2 tan(angular radius) times the occluder-to-receiver distance
+        (under the scene's diameter) wide, on screen at most that * proj_scale / nearest depth."""
+        if "light" not in ctx.varying:
+            return None
+        assert ctx.camera is not None
+        nearest, _ = ctx.view_depths()
+        angle = math.radians(ctx.pipeline.scene.light.angular_radius)
+        width = 2.0 * math.tan(angle) * 2.0 * ctx.scene_radius
+        pixels = width * ctx.camera.proj_scale / nearest
+        if pixels >= LEAST_VISIBLE_BLUR:
+            return None
+        return (
+            f"soft_shadows penumbrae are at most {pixels:.2g} px wide (under "
+            f"{LEAST_VISIBLE_BLUR:g} px): simulated, but hardly visible; angular_radius 0 "
+            "renders one shadow map"
+        )
 
 
 RULE = SoftShadowsRule()

@@ -11,7 +11,10 @@ import numpy as np
 from mfpipe.contract import FrameSamples, Pass
 from mfpipe.effects.base import Context, EffectRule, Sweep, Uniforms
 from mfpipe.kernels import spiral_kernel
-from mfpipe.schemas import SSAO
+from mfpipe.schemas import SSAO, Pipeline
+
+LEAST_VISIBLE_RADIUS = 1.0
+"""Pixels: an obscurance radius under this everywhere on screen reaches hardly any neighbour."""
 
 
 class SSAORule(EffectRule):
@@ -47,6 +50,33 @@ class SSAORule(EffectRule):
             "ssao_intensity": effect.intensity,
         }
         return Uniforms(fields)
+
+    def no_op(self, effect: SSAO, pipeline: Pipeline) -> str | None:
+        """ao = clamp(1 - intensity * sum_j o_j / m, 0, 1) multiplies the ambient term only, and
+        o_j = 0 unless v.n > bias with |v| < radius: each case below gives ao * ambient exactly
+        as without SSAO (ao = 1, or ambient = 0)."""
+        if effect.intensity == 0.0:
+            return "its intensity is 0, so ao = 1 everywhere"
+        if pipeline.scene.light.ambient == 0.0:
+            return "the light's ambient is 0, and ao only scales the ambient term"
+        if effect.bias >= effect.radius:
+            return (
+                f"its bias {effect.bias:g} >= its radius {effect.radius:g}: no sample within "
+                "the radius rises above the bias, so ao = 1 everywhere"
+            )
+        return None
+
+    def below_output(self, effect: SSAO, ctx: Context) -> str | None:
+        """The radius on screen is radius * proj_scale / d, largest at the nearest depth."""
+        assert ctx.camera is not None
+        nearest, _ = ctx.view_depths()
+        pixels = effect.radius * ctx.camera.proj_scale / nearest
+        if pixels >= LEAST_VISIBLE_RADIUS:
+            return None
+        return (
+            f"ssao radius {effect.radius:g} is at most {pixels:.2g} px on screen (under "
+            f"{LEAST_VISIBLE_RADIUS:g} px): its samples barely leave their own pixel"
+        )
 
 
 RULE = SSAORule()
