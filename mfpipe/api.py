@@ -9,9 +9,11 @@ from pathlib import Path
 
 import numpy as np
 
+from mfpipe.agreement import AgreementReport
 from mfpipe.contract import Plan
+from mfpipe.convergence import StopRule
 from mfpipe.imageio import encode, write_image
-from mfpipe.scheduler import Renderer
+from mfpipe.scheduler import CheckAgreement, Renderer, run_metadata
 from mfpipe.schemas import Pipeline
 
 PipelineLike = Pipeline | dict | str | Path
@@ -31,6 +33,10 @@ class Result:
     """Seconds per pass and frame (only with profile=True)."""
     setup_times: dict[str, float] = field(default_factory=dict)
     """Seconds for scene preparation and backend open (context, compile, upload)."""
+    agreement: AgreementReport | None = None
+    """The agreement check's figures per checkpoint and each backend's time (when asked for)."""
+    stop_rule: StopRule | None = None
+    """With frames: auto, the target and the error estimate at each check."""
 
     @property
     def frames(self) -> int:
@@ -40,8 +46,17 @@ class Result:
     def save(self, path: str | Path) -> Path:
         """Write the image atomically; the extension picks the format (.png and .tif sRGB,
         .exr linear), with the backend and frame count in the file's metadata."""
-        meta = {"backend": self.backend, "frames": self.frames, "frames_planned": self.plan.frames}
-        return write_image(path, self.image, meta)
+        return write_image(path, self.image, self.metadata())
+
+    def metadata(self) -> dict[str, str]:
+        """What an image file of this result records: backend, frames, the stop rule's
+        estimate (frames: auto) and the agreement check's figures."""
+        meta = {
+            "backend": self.backend,
+            "frames": str(self.frames),
+            "frames_planned": str(self.plan.frames),
+        }
+        return {**meta, **run_metadata(self.stop_rule, self.agreement)}
 
     def _repr_png_(self) -> bytes:
         """The image as sRGB PNG bytes, so a notebook shows a Result as a picture."""
@@ -70,12 +85,17 @@ class Progress:
 def render(
     pipeline: PipelineLike,
     backend: str | list[str] | None = None,
-    frames: int | None = None,
+    frames: int | str | None = None,
     size: tuple[int, int] | None = None,
     profile: bool = False,
+    check_agreement: CheckAgreement = None,
 ) -> Result:
-    """Render a pipeline's full multi-frame on a backend (default: the pipeline's first)."""
-    with Renderer(pipeline, backend, frames, size, profile) as renderer:
+    """Render a pipeline's full multi-frame on a backend (default: the pipeline's first).
+
+    frames may be "auto" (stop by the error estimate); check_agreement (see
+    scheduler.CheckAgreement) renders the same frames on a second backend and compares.
+    """
+    with Renderer(pipeline, backend, frames, size, profile, check_agreement) as renderer:
         renderer.run()
         return Result(
             image=renderer.image(),
@@ -84,13 +104,15 @@ def render(
             frame_times=list(renderer.frame_times),
             pass_times={k: list(v) for k, v in renderer.backend.pass_times.items()},
             setup_times=dict(renderer.setup_times),
+            agreement=renderer.agreement,
+            stop_rule=renderer.stop_rule,
         )
 
 
 def progressive(
     pipeline: PipelineLike,
     backend: str | list[str] | None = None,
-    frames: int | None = None,
+    frames: int | str | None = None,
     size: tuple[int, int] | None = None,
     images: bool = False,
 ) -> Iterator[Progress]:

@@ -141,7 +141,8 @@ def cmd_backends(args: argparse.Namespace) -> int:
 def cmd_render(args: argparse.Namespace) -> int:
     """Render a pipeline (default: the built-in one) and write the multi-frame image.
 
-    SIGINT and SIGTERM write the frames so far and exit with 130 and 143 (render_file).
+    SIGINT and SIGTERM write the frames so far and exit with 130 and 143 (render_file); a run
+    whose agreement check is over tolerance writes its image and exits 1.
     """
     from mfpipe.render_file import render_to_file
 
@@ -153,6 +154,7 @@ def cmd_render(args: argparse.Namespace) -> int:
         size=args.size,
         save_frames=args.save_frames or [],
         quiet=args.quiet,
+        check_agreement=args.check_agreement,
     )
 
 
@@ -241,8 +243,21 @@ def build_parser() -> argparse.ArgumentParser:
         type=_names,
         help="backend name, e.g. moderngl, warp, warp:cuda; or a preference list, moderngl,warp",
     )
-    p.add_argument("--frames", type=_frames, help="override the frame count n")
+    p.add_argument(
+        "--frames",
+        type=lambda text: text if text == "auto" else _frames(text),
+        help="override the frame count n; auto: stop by the error estimate",
+    )
     p.add_argument("--size", type=_size, help="override the output size, WxH")
+    p.add_argument(
+        "--check-agreement",
+        nargs="?",
+        const=True,
+        metavar="BACKEND",
+        help="render the same frames on a second backend (BACKEND, else the next of the "
+        "pipeline's backends) and compare (agreement.check, else at the last frame); exit 1 "
+        "over tolerance, after writing the image",
+    )
     p.add_argument(
         "--save-frames",
         type=_frame_list,

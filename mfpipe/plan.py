@@ -101,12 +101,19 @@ def _passes(rules: list[EffectRule], fmt: str) -> tuple[Pass, ...]:
 def _frame_count(pipeline: Pipeline, varying: set[str], notes: list[str]) -> int:
     """n: the frames asked for, or 1 when nothing varies (with a warning); warns when the
     accumulation format stops resolving frames before n."""
-    requested = pipeline.frames
+    requested = pipeline.frame_cap
     n = requested if varying else 1
     if requested > 1 and not varying:
         message = f"nothing varies per frame: planning n = 1 instead of the {requested} asked for"
         warnings.warn(message, stacklevel=3)
         notes.append(message)
+    if pipeline.frames == "auto" and n > 1:
+        c = pipeline.convergence
+        notes.append(
+            f"frames: auto: stops at the first check (every {c.check_every} frames from "
+            f"{c.min_frames}) whose estimated RMSE is under {c.target_error:g}, at most {n} "
+            "frames (the kernels are built for that n)"
+        )
     acc = pipeline.accumulation
     limit = resolvable_frames(acc.format, acc.rounding)
     if limit is not None and n > limit:

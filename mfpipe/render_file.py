@@ -22,7 +22,7 @@ import numpy as np
 
 from mfpipe import backends
 from mfpipe.imageio import check_output, write_image
-from mfpipe.scheduler import Renderer, with_overrides
+from mfpipe.scheduler import Renderer, run_metadata, with_overrides
 from mfpipe.schemas import Pipeline
 
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
@@ -145,8 +145,10 @@ def render_to_file(
     size: tuple[int, int] | None = None,
     save_frames: list[int] | None = None,
     quiet: bool = False,
+    check_agreement: bool | str | None = None,
 ) -> int:
-    """Render and write; returns the exit code (0, or 128 + signal number after an interrupt)."""
+    """Render and write; returns the exit code (0; 1 when an agreement check is over
+    tolerance, after writing; 128 + signal number after an interrupt)."""
     pipeline = with_overrides(pipeline, frames, size)
     output = Path(output) if output else pipeline.output.path
     requested = sorted(set(save_frames or []))
@@ -156,7 +158,7 @@ def render_to_file(
         check_output(path)
     with StopRequests() as stop:
         try:
-            return _render(pipeline, output, backend, requested, quiet, stop)
+            return _render(pipeline, output, backend, requested, quiet, stop, check_agreement)
         except Interrupted as exc:
             if stop.deferred:  # a second signal inside a frame: its state is half updated
                 what = f"interrupted twice ({exc}): stopped at once without saving"
@@ -189,9 +191,10 @@ def _render(
     requested: list[int],
     quiet: bool,
     stop: StopRequests,
+    check_agreement: bool | str | None,
 ) -> int:
     """The accumulation loop and the writes of render_to_file (signals handled by stop)."""
-    with Renderer(pipeline, backend) as renderer:
+    with Renderer(pipeline, backend, check_agreement=check_agreement) as renderer:
         _note_fallback(renderer)
         n = renderer.frames
         stages = [f for f in requested if f <= n]
@@ -219,7 +222,7 @@ def _render(
         finally:
             progress.close()
         done = renderer.frame
-        if stop.signum is not None and done < n:
+        if stop.signum is not None and not renderer.done:
             name = signal.Signals(stop.signum).name
             if done == 0:
                 print(
@@ -227,22 +230,48 @@ def _render(
                 )
             else:
                 write_image(
-                    output, renderer.image(), {**meta, "frames": done, "interrupted": "yes"}
+                    output,
+                    renderer.image(),
+                    {
+                        **meta,
+                        **run_metadata(renderer.stop_rule, renderer.agreement),
+                        "frames": done,
+                        "interrupted": "yes",
+                    },
                 )
                 print(
                     f"interrupted ({name}): wrote {output} with {done} of {n} frames",
                     file=sys.stderr,
                 )
             return 128 + stop.signum
-        write_image(output, renderer.image(), {**meta, "frames": n})
+        write_image(
+            output,
+            renderer.image(),
+            {**meta, **run_metadata(renderer.stop_rule, renderer.agreement), "frames": done},
+        )
         if len(saved) > 1:
             write_image(
                 strip_path(output), strip(saved), {**meta, "frames": ",".join(map(str, stages))}
             )
         times = renderer.frame_times
         print(
-            f"wrote {output}: {n} frames on {renderer.backend.name}, "
+            f"wrote {output}: {done} frames on {renderer.backend.name}, "
             f"{1000 * float(np.mean(times)):.1f} ms per frame",
             file=sys.stderr,
         )
+        rule = renderer.stop_rule
+        if rule is not None and rule.estimates:
+            last = rule.estimates[-1]
+            verdict = "under" if last.rmse < rule.target else "not under"
+            print(
+                f"frames: auto: estimated RMSE {last.rmse:.3g} after {last.frame} frames, "
+                f"{verdict} the target {rule.target:g} (at most {n})",
+                file=sys.stderr,
+            )
+        report = renderer.agreement
+        if report is not None:
+            for line in report.lines():
+                print(line, file=sys.stderr)
+            if not report.passed:
+                return 1
     return 0 if stop.signum is None else 128 + stop.signum

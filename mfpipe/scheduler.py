@@ -4,6 +4,11 @@
 ``step()`` renders the next frame(s) until the multi-frame is complete, ``invalidate()`` restarts
 at frame 0 re-running only the passes that depend on what changed, ``image()`` reads back the
 multi-frame so far (always normalised: the running mean of the frames accumulated).
+
+With `frames: auto` the run stops early, at the first check whose error estimate (from the
+frames themselves, mfpipe.convergence) is under the target. With an agreement check
+(mfpipe.agreement) a second backend renders the same frames and is compared at the
+checkpoints and at the last frame; `agreement` holds the figures.
 """
 
 from __future__ import annotations
@@ -13,16 +18,22 @@ from collections.abc import Iterable
 
 import numpy as np
 
+from mfpipe.agreement import AgreementCheck, AgreementReport
 from mfpipe.backends import Backend, create
 from mfpipe.contract import Plan, PreparedScene
+from mfpipe.convergence import StopRule
 from mfpipe.loader import load, validate
 from mfpipe.plan import CHANGES, make_plan
 from mfpipe.prepare import prepare_scene
 from mfpipe.schemas import Pipeline
 
+CheckAgreement = bool | str | None
+"""None: as the pipeline's agreement.check says; False: off; True: on (the pipeline's mode, or
+final when it says off), second backend from the pipeline's list; a name: on, that backend."""
+
 
 def with_overrides(
-    pipeline: Pipeline, frames: int | None = None, size: tuple[int, int] | None = None
+    pipeline: Pipeline, frames: int | str | None = None, size: tuple[int, int] | None = None
 ) -> Pipeline:
     """The pipeline with frames and/or output size replaced (validated again)."""
     if frames is None and size is None:
@@ -56,11 +67,12 @@ class Renderer:
         self,
         pipeline: Pipeline | dict | str,
         backend: str | list[str] | None = None,
-        frames: int | None = None,
+        frames: int | str | None = None,
         size: tuple[int, int] | None = None,
         profile: bool = False,
+        check_agreement: CheckAgreement = None,
     ) -> None:
-        self.overrides: tuple[int | None, tuple[int, int] | None] = (frames, size)
+        self.overrides: tuple[int | str | None, tuple[int, int] | None] = (frames, size)
         """frames and size given here; they hold for every pipeline invalidate() takes."""
         self.pipeline = with_overrides(load(pipeline), frames, size)
         self.backend_spec = backend or self.pipeline.backends
@@ -74,6 +86,18 @@ class Renderer:
         self.frame = 0
         self.frame_times: list[float] = []
         self._pending: frozenset[str] | None = None
+        self.stop_rule: StopRule | None = StopRule.of(self.pipeline) if self.frames > 1 else None
+        """The frames: auto stop rule and its estimates (None with a frame number)."""
+        self._converged = False
+        self._check: AgreementCheck | None = None
+        mode = _check_mode(self.pipeline, check_agreement)
+        if mode is not None:
+            named = check_agreement if isinstance(check_agreement, str) else None
+            try:
+                self._check = AgreementCheck(self, named, mode)
+            except BaseException:
+                self.backend.close()
+                raise
 
     def _open(self) -> None:
         started = time.perf_counter()
@@ -94,8 +118,13 @@ class Renderer:
 
     @property
     def done(self) -> bool:
-        """Whether all n frames have been accumulated."""
-        return self.frame >= self.plan.frames
+        """Whether all n frames have been accumulated, or frames: auto has converged."""
+        return self.frame >= self.plan.frames or self._converged
+
+    @property
+    def agreement(self) -> AgreementReport | None:
+        """The agreement check's figures so far (None when no check was asked for)."""
+        return None if self._check is None else self._check.report
 
     def step(self, count: int = 1) -> int:
         """Render up to count more intermediate frames; returns how many were rendered."""
@@ -107,21 +136,36 @@ class Renderer:
                 dirty, self._pending = self._pending, None
             started = time.perf_counter()
             self.backend.render(self.plan.samples.frame(i), dirty)
+            if self.stop_rule is not None:  # the IF itself, for the estimate (a read-back)
+                self.stop_rule.add(i, self.backend.read("frame"))
             self.backend.accumulate(1.0 / (i + 1))
             self.backend.sync()
             self.frame_times.append(time.perf_counter() - started)
             self.frame += 1
             rendered += 1
+            if self.stop_rule is not None and not self.done:
+                self._converged = self.stop_rule.converged(self.frame)
+            if self._check is not None and (self.done or self._check.wanted(self.frame)):
+                self._check.check(self.frame, self.image(), sum(self.frame_times))
         return rendered
 
     def restart(self) -> None:
         """Start the multi-frame again from frame 0 with nothing changed (all passes re-run)."""
+        self._reset()
+        self._pending = None
+        if self._check is not None:
+            self._check.restart()
+
+    def _reset(self) -> None:
+        """Back to frame 0: no frames, no estimates."""
         self.frame = 0
         self.frame_times = []
-        self._pending = None
+        self._converged = False
+        if self.stop_rule is not None:
+            self.stop_rule.reset()
 
     def run(self) -> None:
-        """Render the remaining frames of the multi-frame."""
+        """Render the remaining frames of the multi-frame (with frames: auto, until it stops)."""
         self.step(self.plan.frames - self.frame)
 
     def image(self, what: str = "accumulated") -> np.ndarray:
@@ -150,8 +194,10 @@ class Renderer:
         if "scene" in what:
             self.scene = prepare_scene(self.pipeline.scene)
         self.plan = make_plan(self.pipeline, self.scene)
-        self.frame = 0
-        self.frame_times = []
+        self._reset()
+        self.stop_rule = StopRule.of(self.pipeline) if self.frames > 1 else None
+        if self._check is not None:
+            self._check.restart(what, self.pipeline)
         if "scene" in what or _structure(self.plan) != _structure(old):
             self.backend.close()
             self._open()
@@ -162,11 +208,35 @@ class Renderer:
         self._pending = self.plan.rerun(touched, old.varying | self.plan.varying)
 
     def close(self) -> None:
-        """Release the backend's resources."""
-        self.backend.close()
+        """Release the backend's resources (and the agreement check's second backend)."""
+        try:
+            if self._check is not None:
+                self._check.close()
+        finally:
+            self.backend.close()
 
     def __enter__(self) -> Renderer:
         return self
 
     def __exit__(self, *exc: object) -> None:
         self.close()
+
+
+def _check_mode(pipeline: Pipeline, asked: CheckAgreement) -> str | None:
+    """The agreement check's mode (final or checkpoints), or None for no check."""
+    mode = pipeline.agreement.check
+    if asked is None:
+        return None if mode == "off" else mode
+    if asked is False:
+        return None
+    return "final" if mode == "off" else mode
+
+
+def run_metadata(stop_rule: StopRule | None, agreement: AgreementReport | None) -> dict[str, str]:
+    """What a run adds to its image's metadata: the frames: auto estimate, the agreement check."""
+    meta: dict[str, str] = {}
+    if stop_rule is not None:
+        meta.update(stop_rule.metadata())
+    if agreement is not None:
+        meta.update(agreement.metadata())
+    return meta

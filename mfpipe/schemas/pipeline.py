@@ -4,7 +4,8 @@ from __future__ import annotations
 
 from typing import Annotated, Literal
 
-from pydantic import Field, model_validator
+from pydantic import Field, field_validator, model_validator
+from pydantic_core import PydanticCustomError
 
 from mfpipe.schemas.common import OutputPath, Strict
 from mfpipe.schemas.effects import Effect
@@ -68,6 +69,60 @@ class Agreement(Strict):
     mean_abs: float = Field(
         1e-4, ge=0.0, description="Largest allowed mean absolute difference (0..1)."
     )
+    check: Literal["off", "final", "checkpoints"] = Field(
+        "off",
+        description="Check agreement inside `mfpipe render` and mfpipe.render: off; final (the "
+        "multi-frame written); checkpoints (after each frame count in checkpoints, and the "
+        "last). The run renders the same frames on a second backend, which roughly doubles it.",
+    )
+    checkpoints: list[Annotated[int, Field(ge=1, le=MAX_FRAMES)]] = Field(
+        [1, 16],
+        min_length=1,
+        description="Frame counts compared with check: checkpoints (those over n are skipped; "
+        "ignored otherwise).",
+    )
+
+
+class Convergence(Strict):
+    """When `frames: auto` stops: the first check at which the error estimated from the frames
+    themselves is under target_error (see mfpipe.convergence), or at max_frames."""
+
+    target_error: float = Field(
+        0.002,
+        gt=0.0,
+        lt=1.0,
+        description="Estimated RMSE (linear RGB, 0..1) of the multi-frame against its converged "
+        "limit at which to stop.",
+    )
+    max_frames: int = Field(
+        512,
+        ge=2,
+        le=MAX_FRAMES,
+        description="Cap on the frames; the kernels are built for this n, so an early stop "
+        "is a prefix of it.",
+    )
+    min_frames: int = Field(
+        16,
+        ge=2,
+        le=MAX_FRAMES,
+        description="Frames before the first check (fewer give the estimate too few samples).",
+    )
+    check_every: int = Field(
+        8,
+        ge=2,
+        le=MAX_FRAMES,
+        multiple_of=2,
+        description="Frames between checks (even: each check splits the frames into two "
+        "equal halves).",
+    )
+
+    @model_validator(mode="after")
+    def _min_below_max(self) -> Convergence:
+        if self.min_frames > self.max_frames:
+            raise ValueError(
+                f"min_frames ({self.min_frames}) must not exceed max_frames ({self.max_frames})"
+            )
+        return self
 
 
 class Pipeline(Strict):
@@ -77,11 +132,21 @@ class Pipeline(Strict):
     effects: list[Effect] = Field(
         default_factory=list, description="The effect stack; only these effects are simulated."
     )
-    frames: int = Field(
+    frames: int | Literal["auto"] = Field(
         64,
-        ge=1,
-        le=MAX_FRAMES,
-        description="Multi-frame number n: intermediate frames to accumulate.",
+        union_mode="left_to_right",
+        description="Multi-frame number n: intermediate frames to accumulate; auto: stop when "
+        "the error estimated from the frames is under convergence.target_error.",
+        json_schema_extra={
+            "anyOf": [
+                {"type": "integer", "minimum": 1, "maximum": MAX_FRAMES},
+                {"const": "auto", "type": "string"},
+            ]
+        },
+    )
+    convergence: Convergence = Field(
+        default_factory=Convergence,
+        description="When frames: auto stops (ignored with a frame number).",
     )
     accumulation: Accumulation = Field(
         default_factory=Accumulation, description="Accumulation buffer format and rounding."
@@ -93,8 +158,31 @@ class Pipeline(Strict):
         description="Backend names in order of preference; the first is the default.",
     )
     agreement: Agreement = Field(
-        default_factory=Agreement, description="Tolerances for `mfpipe compare`."
+        default_factory=Agreement,
+        description="Tolerances for `mfpipe compare`, and the check inside a render.",
     )
+
+    @field_validator("frames", mode="before")
+    @classmethod
+    def _count_or_auto(cls, value: object) -> object:
+        if value == "auto" or (isinstance(value, int) and not isinstance(value, bool)):
+            return value
+        raise PydanticCustomError("frames", "Input should be a frame count or 'auto'")
+
+    @field_validator("frames")
+    @classmethod
+    def _frames_in_range(cls, value: int | str) -> int | str:
+        if isinstance(value, int) and value < 1:
+            raise PydanticCustomError(
+                "greater_than_equal", "Input should be greater than or equal to {ge}", {"ge": 1}
+            )
+        if isinstance(value, int) and value > MAX_FRAMES:
+            raise PydanticCustomError(
+                "less_than_equal",
+                "Input should be less than or equal to {le}",
+                {"le": MAX_FRAMES},
+            )
+        return value
 
     @model_validator(mode="after")
     def _unique(self) -> Pipeline:
@@ -105,6 +193,11 @@ class Pipeline(Strict):
         if doubles:
             raise ValueError(f"each effect may appear once; repeated: {', '.join(doubles)}")
         return self
+
+    @property
+    def frame_cap(self) -> int:
+        """n to plan for: frames, or convergence.max_frames with frames: auto."""
+        return self.convergence.max_frames if self.frames == "auto" else self.frames
 
     def effect(self, kind: str) -> Effect | None:
         """The enabled effect of this type, or None."""

@@ -1,0 +1,97 @@
+"""`frames: auto`: an error estimate computed from the frames themselves, and when to stop.
+
+The estimator (what adaptive samplers do with two interleaved half-sums): after k frames, k
+even, let E be the mean of the even-numbered intermediate frames (0, 2, ...) and O the mean of
+the odd ones, both summed in float64 on the CPU from each frame as rendered. The multi-frame is
+(E + O) / 2. If the frames are independent samples of the converged image with per-pixel
+variance s^2, then Var(E - O) = 4 s^2 / k and Var(MF) = s^2 / k, so
+
+    estimate = sqrt(mean over pixels and RGB of (E - O)^2) / 2
+
+estimates the RMSE of the multi-frame against its converged limit (the multi-frame of
+max_frames frames, since the kernels are built for that n and a stop is a prefix of it).
+Assumptions: frames are unbiased and uncorrelated. Stratified kernels (Poisson, grid) make
+neighbouring frames anticorrelated, which makes the estimate high (on the safe side); an order
+with a trend (centre_first, sequential SSAO) makes even and odd frames alike and the estimate low.
+It measures sampling noise only: the accumulation format's rounding is not in it.
+
+Checks happen every `check_every` frames from `min_frames` on; the run stops at the first check
+whose estimate is under `target_error`, or at max_frames.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from mfpipe.schemas import Pipeline
+
+
+@dataclass(frozen=True)
+class Estimate:
+    """The error estimate after `frame` frames."""
+
+    frame: int
+    rmse: float
+
+
+@dataclass
+class StopRule:
+    """Running even/odd sums of a run's frames and the estimates at its checks."""
+
+    target: float
+    min_frames: int
+    check_every: int
+    estimates: list[Estimate] = field(default_factory=list)
+    _sums: list[np.ndarray | None] = field(default_factory=lambda: [None, None])
+
+    @classmethod
+    def of(cls, pipeline: Pipeline) -> StopRule | None:
+        """The stop rule of a `frames: auto` pipeline, else None."""
+        if pipeline.frames != "auto":
+            return None
+        c = pipeline.convergence
+        return cls(c.target_error, c.min_frames, c.check_every)
+
+    def add(self, index: int, frame: np.ndarray) -> None:
+        """Add intermediate frame `index` (0-based; H x W x 4 float32) to its half's sum."""
+        rgb = frame[..., :3].astype(np.float64)
+        half = index % 2
+        current = self._sums[half]
+        self._sums[half] = rgb if current is None else current + rgb
+
+    def estimate(self, frames: int) -> float:
+        """The RMSE estimate after an even number of frames (see the module docstring)."""
+        even, odd = self._sums
+        if frames % 2 or even is None or odd is None:
+            raise ValueError(f"the estimate needs an even number of frames >= 2, got {frames}")
+        half = frames // 2
+        return 0.5 * math.sqrt(float(np.mean((even / half - odd / half) ** 2)))
+
+    def due(self, frames: int) -> bool:
+        """Whether a check falls after `frames` frames."""
+        return frames >= self.min_frames and frames % self.check_every == 0
+
+    def converged(self, frames: int) -> bool:
+        """Check after `frames` frames when one is due: True once the estimate is under target."""
+        if not self.due(frames):
+            return False
+        value = self.estimate(frames)
+        self.estimates.append(Estimate(frames, value))
+        return value < self.target
+
+    def reset(self) -> None:
+        """Forget the frames (the run restarts at frame 0)."""
+        self.estimates = []
+        self._sums = [None, None]
+
+    def metadata(self) -> dict[str, str]:
+        """Image metadata: the target and the last estimate."""
+        last = self.estimates[-1] if self.estimates else None
+        meta = {"frames_auto_target": f"{self.target:g}"}
+        if last is not None:
+            meta["frames_auto_estimate"] = f"{last.rmse:.6g}"
+            meta["frames_auto_checked_at"] = str(last.frame)
+        return meta
