@@ -15,8 +15,8 @@ neighbouring frames anticorrelated, which makes the estimate high (on the safe s
 with a trend (centre_first, sequential SSAO) makes even and odd frames alike and the estimate low.
 It measures sampling noise only: the accumulation format's rounding is not in it.
 
-Checks happen every `check_every` frames from `min_frames` on; the run stops at the first check
-whose estimate is under `target_error`, or at max_frames.
+Checks happen every `check_every` frames from `min_frames` on, and at max_frames; the run stops
+at the first check whose estimate is under `target_error`, or at max_frames.
 """
 
 from __future__ import annotations
@@ -44,6 +44,8 @@ class StopRule:
     target: float
     min_frames: int
     check_every: int
+    cap: int
+    """max_frames: the last frame is a check too (when even), so the run ends with an estimate."""
     estimates: list[Estimate] = field(default_factory=list)
     _sums: list[np.ndarray | None] = field(default_factory=lambda: [None, None])
 
@@ -53,7 +55,7 @@ class StopRule:
         if pipeline.frames != "auto":
             return None
         c = pipeline.convergence
-        return cls(c.target_error, c.min_frames, c.check_every)
+        return cls(c.target_error, c.min_frames, c.check_every, c.max_frames)
 
     def add(self, index: int, frame: np.ndarray) -> None:
         """Add intermediate frame `index` (0-based; H x W x 4 float32) to its half's sum."""
@@ -72,7 +74,8 @@ class StopRule:
 
     def due(self, frames: int) -> bool:
         """Whether a check falls after `frames` frames."""
-        return frames >= self.min_frames and frames % self.check_every == 0
+        checked = frames % self.check_every == 0 or (frames == self.cap and frames % 2 == 0)
+        return frames >= self.min_frames and checked
 
     def converged(self, frames: int) -> bool:
         """Check after `frames` frames when one is due: True once the estimate is under target."""

@@ -143,7 +143,7 @@ class Renderer:
             self.frame_times.append(time.perf_counter() - started)
             self.frame += 1
             rendered += 1
-            if self.stop_rule is not None and not self.done:
+            if self.stop_rule is not None:
                 self._converged = self.stop_rule.converged(self.frame)
             if self._check is not None and (self.done or self._check.wanted(self.frame)):
                 self._check.check(self.frame, self.image(), sum(self.frame_times))

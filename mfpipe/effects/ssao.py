@@ -13,8 +13,19 @@ from mfpipe.effects.base import Context, EffectRule, Sweep, Uniforms
 from mfpipe.kernels import spiral_kernel
 from mfpipe.schemas import SSAO, Pipeline
 
+PREFIX_STREAM = 3
+"""The stream of the frame shuffle for frames: auto (apart from the other effects' 0, 1, 2)."""
+
 LEAST_VISIBLE_RADIUS = 1.0
 """Pixels: an obscurance radius under this everywhere on screen reaches hardly any neighbour."""
+
+
+def prefix_order(effect: SSAO, n: int) -> np.ndarray:
+    """The frame order for frames: auto, a seeded shuffle. Frame i of the interleave gets spiral
+    positions j*n + i, so a prefix of k < n frames in the plain order covers only the first k/n
+    of each spiral segment (a bias no estimate from the frames can see); a shuffled prefix is a
+    random subset, and its even and odd frames are two random halves."""
+    return np.random.default_rng((effect.kernel.seed, PREFIX_STREAM)).permutation(n)
 
 
 class SSAORule(EffectRule):
@@ -41,6 +52,8 @@ class SSAORule(EffectRule):
             spiral = spiral.transpose(1, 0, 2).reshape(-1, 2).reshape(n, m, 2)
         if effect.kernel.seed:
             spiral[..., 0] += np.random.default_rng(effect.kernel.seed).uniform(0, 2 * np.pi)
+        if ctx.pipeline.frames == "auto":
+            spiral = spiral[prefix_order(effect, n)]
         return {"ssao": spiral}
 
     def uniforms(self, effect: SSAO, ctx: Context, samples: FrameSamples) -> Uniforms:

@@ -1,0 +1,163 @@
+"""`frames: auto` (issue 14): the run stops at the first check whose error estimate from the
+frames themselves (mfpipe.convergence) is under the target, and the estimate is within a factor
+of two of the true RMSE against a converged reference on a test scene, on every backend."""
+
+from __future__ import annotations
+
+import json
+import warnings
+
+import numpy as np
+import pytest
+
+import mfpipe
+from mfpipe import metrics
+from mfpipe.cli import main
+from mfpipe.convergence import StopRule
+from mfpipe.errors import PipelineError
+from mfpipe.imageio import read_image
+from mfpipe.plan import make_plan
+from mfpipe.prepare import prepare_scene
+from tests.helpers import boxes_pipeline
+
+BOXES = [
+    {"x": 0, "y": 0, "width": 1, "depth": 1, "height": 2, "color": "#d95f02"},
+    {"x": 1.5, "y": 0.2, "width": 1, "depth": 1.5, "height": 1, "color": "#1b9e77"},
+    {"x": 0.3, "y": 1.8, "width": 2, "depth": 0.8, "height": 0.5, "color": "#7570b3"},
+]
+EFFECTS = [
+    {"type": "antialiasing"},
+    {"type": "depth_of_field", "coc": 0.02},
+    {"type": "ssao", "radius": 0.5, "samples_per_frame": 2},
+    {"type": "soft_shadows", "map_size": 256},
+]
+FACTOR = 2.0
+"""The estimate is within this factor of the true RMSE (measured here: 0.7 to 1.6)."""
+
+
+def pipeline(frames: object = "auto", **convergence: object) -> dict:
+    """The test scene with all four effects and a 4-degree light at 64 x 48."""
+    top: dict = {"frames": frames}
+    if convergence:
+        top["convergence"] = convergence
+    return boxes_pipeline(BOXES, effects=EFFECTS, scene={"light": {"angular_radius": 4}}, **top)
+
+
+@pytest.fixture(scope="module")
+def references() -> dict[str, np.ndarray]:
+    """The converged multi-frame (512 frames, own n, rgba32f) per backend, made on demand."""
+    return {}
+
+
+def reference(references: dict[str, np.ndarray], backend: str) -> np.ndarray:
+    if backend not in references:
+        references[backend] = mfpipe.render(pipeline(512), backend=backend).image
+    return references[backend]
+
+
+def test_stops_at_the_first_check_under_target(backend: str, references: dict) -> None:
+    """Target 0.01: it stops before the cap at a check (a multiple of check_every, at least
+    min_frames) whose estimate is under target, every earlier estimate was not, and the true
+    error there is within FACTOR of the estimate."""
+    result = mfpipe.render(
+        pipeline(target_error=0.01, max_frames=256, min_frames=16, check_every=8),
+        backend=backend,
+    )
+    rule = result.stop_rule
+    assert rule is not None and result.plan.frames == 256
+    assert 16 <= result.frames < 256 and result.frames % 8 == 0
+    assert [e.frame for e in rule.estimates] == list(range(16, result.frames + 1, 8))
+    assert rule.estimates[-1].rmse < 0.01
+    assert all(e.rmse >= 0.01 for e in rule.estimates[:-1])
+    true = metrics.rmse(result.image, reference(references, backend))
+    assert true / FACTOR <= rule.estimates[-1].rmse <= true * FACTOR, true
+    meta = result.metadata()
+    assert meta["frames"] == str(result.frames) and meta["frames_planned"] == "256"
+    assert float(meta["frames_auto_estimate"]) == pytest.approx(rule.estimates[-1].rmse, 1e-5)
+
+
+def test_estimate_tracks_the_true_error(backend: str, references: dict) -> None:
+    """With a target it never reaches, the estimate at every check from 16 to 64 frames is
+    within FACTOR of the RMSE against the converged reference."""
+    ratios = []
+    with mfpipe.Renderer(
+        pipeline(target_error=1e-9, max_frames=64, min_frames=16, check_every=16),
+        backend=backend,
+    ) as renderer:
+        while not renderer.done:
+            renderer.step(16)
+            estimate = renderer.stop_rule.estimates[-1]
+            assert estimate.frame == renderer.frame
+            true = metrics.rmse(renderer.image(), reference(references, backend))
+            ratios.append(estimate.rmse / true)
+        assert renderer.frame == 64
+    assert len(ratios) == 4
+    assert all(1 / FACTOR <= r <= FACTOR for r in ratios), ratios
+
+
+def test_the_estimate_is_half_the_rms_of_the_half_means() -> None:
+    """StopRule on synthetic frames: the formula, the checks it makes and its reset."""
+    rule = StopRule(target=0.1, min_frames=4, check_every=4, cap=10)
+    rng = np.random.default_rng(1)
+    frames = rng.normal(0.5, 0.2, (8, 3, 5, 4)).astype(np.float32)
+    for i, frame in enumerate(frames[:6]):
+        rule.add(i, frame)
+    even = frames[0:6:2, ..., :3].astype(np.float64).mean(0)
+    odd = frames[1:6:2, ..., :3].astype(np.float64).mean(0)
+    assert rule.estimate(6) == pytest.approx(0.5 * np.sqrt(np.mean((even - odd) ** 2)))
+    assert [f for f in range(12) if rule.due(f)] == [4, 8, 10]
+    with pytest.raises(ValueError, match="even number"):
+        rule.estimate(5)
+    rule.reset()
+    assert rule.estimates == [] and rule.metadata() == {"frames_auto_target": "0.1"}
+
+
+def test_auto_is_planned_for_the_cap_with_a_note() -> None:
+    """The kernels are those of n = max_frames, and the plan says how the run stops."""
+    data = pipeline(max_frames=128)
+    loaded = mfpipe.load(data)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        plan = make_plan(loaded, prepare_scene(loaded.scene))
+        fixed = make_plan(mfpipe.load(pipeline(128)), prepare_scene(loaded.scene))
+    assert plan.frames == 128
+    assert np.array_equal(plan.samples.ndc_offset, fixed.samples.ndc_offset)
+    assert sorted(map(tuple, plan.samples.ssao.reshape(-1, 2))) == sorted(
+        map(tuple, fixed.samples.ssao.reshape(-1, 2))
+    )
+    assert any(n.startswith("frames: auto: stops at the first check") for n in plan.notes)
+
+
+@pytest.mark.parametrize(
+    ("convergence", "message"),
+    [
+        ({"check_every": 3}, "convergence.check_every: Input should be a multiple of 2"),
+        ({"min_frames": 64, "max_frames": 32}, "min_frames (64) must not exceed max_frames"),
+        ({"target_error": 0}, "convergence.target_error: Input should be greater than 0"),
+        ({"max_frames": 1}, "convergence.max_frames: Input should be greater than or equal"),
+    ],
+)
+def test_bad_settings_are_clear_errors(convergence: dict, message: str) -> None:
+    with pytest.raises(PipelineError, match=message.replace("(", r"\(").replace(")", r"\)")):
+        mfpipe.load(pipeline(**convergence))
+
+
+def test_frames_is_a_count_or_auto() -> None:
+    for bad, message in ((0, "greater than or equal to 1"), ("many", "a frame count or 'auto'")):
+        with pytest.raises(PipelineError, match=message):
+            mfpipe.load(pipeline(bad))
+
+
+def test_render_frames_auto_on_the_command_line(backend: str, tmp_path, capsys) -> None:
+    """`--frames auto` stops by the estimate, says so, and records it in the image."""
+    path = tmp_path / "p.json"
+    data = pipeline(64)  # a frame count in the file; --frames auto overrides it
+    data["convergence"] = {"target_error": 0.02, "max_frames": 64, "min_frames": 8}
+    path.write_text(json.dumps(data))
+    out = tmp_path / "auto.exr"
+    code = main(["render", str(path), "--frames", "auto", "--backend", backend, "-o", str(out)])
+    err = capsys.readouterr().err
+    assert code == 0, err
+    assert "frames: auto: estimated RMSE" in err and "under the target 0.02" in err
+    _, meta = read_image(out)
+    assert int(meta["frames"]) < 64 and float(meta["frames_auto_estimate"]) < 0.02
