@@ -61,7 +61,11 @@ def _structure(plan: Plan) -> tuple:
 
 
 class Renderer:
-    """Runs one pipeline progressively on one backend; use as a context manager."""
+    """Runs one pipeline progressively on one backend; use as a context manager.
+
+    frames may be "auto" (stop by the error estimate, see mfpipe.convergence); check_agreement
+    (see CheckAgreement) also renders the same frames on a second backend and compares.
+    """
 
     def __init__(
         self,

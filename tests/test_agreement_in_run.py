@@ -6,6 +6,7 @@ exit 1 after the image is written, naming the pixel and the buffer."""
 from __future__ import annotations
 
 import json
+import re
 from pathlib import Path
 
 import numpy as np
@@ -14,7 +15,7 @@ import pytest
 import mfpipe
 from mfpipe import backends
 from mfpipe.cli import main
-from mfpipe.errors import BackendUnavailable
+from mfpipe.errors import BackendUnavailable, PipelineError
 from mfpipe.imageio import read_image
 from tests.helpers import backend_class, boxes_pipeline, require_available
 
@@ -187,3 +188,15 @@ def test_a_second_backend_that_cannot_start_is_an_error(
         assert not out.exists()
     with pytest.raises(BackendUnavailable, match="no second backend can start"):
         mfpipe.render(json.loads(alone.read_text()), backend=backend, check_agreement="nosuch")
+
+
+def test_check_mode_is_validated() -> None:
+    """agreement.check takes off, final or checkpoints; checkpoints are frame counts >= 1."""
+    with pytest.raises(
+        PipelineError, match=re.escape("agreement.check: Input should be 'off', 'final'")
+    ):
+        mfpipe.load(boxes_pipeline(BOXES, agreement={"check": "sometimes"}))
+    with pytest.raises(
+        PipelineError, match=re.escape("agreement.checkpoints.0: Input should be greater")
+    ):
+        mfpipe.load(boxes_pipeline(BOXES, agreement={"check": "checkpoints", "checkpoints": [0]}))

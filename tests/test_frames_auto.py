@@ -5,6 +5,7 @@ of two of the true RMSE against a converged reference on a test scene, on every 
 from __future__ import annotations
 
 import json
+import re
 import warnings
 
 import numpy as np
@@ -138,7 +139,7 @@ def test_auto_is_planned_for_the_cap_with_a_note() -> None:
     ],
 )
 def test_bad_settings_are_clear_errors(convergence: dict, message: str) -> None:
-    with pytest.raises(PipelineError, match=message.replace("(", r"\(").replace(")", r"\)")):
+    with pytest.raises(PipelineError, match=re.escape(message)):
         mfpipe.load(pipeline(**convergence))
 
 
