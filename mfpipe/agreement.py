@@ -149,16 +149,15 @@ def second_backend(pipeline: Pipeline, running: str, named: str | None) -> list[
 
 def open_second(pipeline: Pipeline, specs: list[str], profile: bool) -> Renderer:
     """A Renderer of pipeline on the first of specs that can start; a one-line error naming
-    each backend's reason otherwise. With frames: auto its n is the cap, so it plans the
-    run's samples and never stops by itself: the run steps it."""
+    each backend's reason otherwise. It plans the run's samples (frames: auto included) but
+    never stops by itself: the run steps it."""
     from mfpipe.scheduler import Renderer
 
     states = backends.status(specs)
     if not any(s.available for s in states):
         reasons = "; ".join(f"{s.name}: {s.reason}" for s in states)
         raise BackendUnavailable(f"agreement check: no second backend can start ({reasons})")
-    frames = pipeline.frame_cap if pipeline.frames == "auto" else None
-    return Renderer(pipeline, specs, frames=frames, profile=profile, check_agreement=False)
+    return Renderer(pipeline, specs, profile=profile, check_agreement=False, stop_early=False)
 
 
 class AgreementCheck:

@@ -63,8 +63,9 @@ def _structure(plan: Plan) -> tuple:
 class Renderer:
     """Runs one pipeline progressively on one backend; use as a context manager.
 
-    frames may be "auto" (stop by the error estimate, see mfpipe.convergence); check_agreement
-    (see CheckAgreement) also renders the same frames on a second backend and compares.
+    frames may be "auto" (stop by the error estimate, see mfpipe.convergence, unless
+    stop_early is False); check_agreement (see CheckAgreement) also renders the same frames on
+    a second backend and compares.
     """
 
     def __init__(
@@ -75,7 +76,11 @@ class Renderer:
         size: tuple[int, int] | None = None,
         profile: bool = False,
         check_agreement: CheckAgreement = None,
+        stop_early: bool = True,
     ) -> None:
+        self.stop_early = stop_early
+        """False: frames: auto runs to max_frames, with no estimates (a check's second backend,
+        which the run steps to where it stopped)."""
         self.overrides: tuple[int | str | None, tuple[int, int] | None] = (frames, size)
         """frames and size given here; they hold for every pipeline invalidate() takes."""
         self.pipeline = with_overrides(load(pipeline), frames, size)
@@ -90,7 +95,7 @@ class Renderer:
         self.frame = 0
         self.frame_times: list[float] = []
         self._pending: frozenset[str] | None = None
-        self.stop_rule: StopRule | None = StopRule.of(self.pipeline) if self.frames > 1 else None
+        self.stop_rule: StopRule | None = self._stop_rule()
         """The frames: auto stop rule and its estimates (None with a frame number)."""
         self._converged = False
         self._check: AgreementCheck | None = None
@@ -102,6 +107,10 @@ class Renderer:
             except BaseException:
                 self.backend.close()
                 raise
+
+    def _stop_rule(self) -> StopRule | None:
+        """The stop rule of frames: auto when this run stops early and has frames to estimate."""
+        return StopRule.of(self.pipeline) if self.stop_early and self.frames > 1 else None
 
     def _open(self) -> None:
         started = time.perf_counter()
@@ -199,7 +208,7 @@ class Renderer:
             self.scene = prepare_scene(self.pipeline.scene)
         self.plan = make_plan(self.pipeline, self.scene)
         self._reset()
-        self.stop_rule = StopRule.of(self.pipeline) if self.frames > 1 else None
+        self.stop_rule = self._stop_rule()
         if self._check is not None:
             self._check.restart(what, self.pipeline)
         if "scene" in what or _structure(self.plan) != _structure(old):

@@ -162,3 +162,16 @@ def test_render_frames_auto_on_the_command_line(backend: str, tmp_path, capsys) 
     assert "frames: auto: estimated RMSE" in err and "under the target 0.02" in err
     _, meta = read_image(out)
     assert int(meta["frames"]) < 64 and float(meta["frames_auto_estimate"]) < 0.02
+
+
+def test_an_agreement_check_follows_an_auto_run(backend: str) -> None:
+    """The second backend plans the same shuffled samples and is stepped to where the run
+    stopped (it never stops by itself): it agrees there."""
+    result = mfpipe.render(
+        pipeline(target_error=0.01, max_frames=256, min_frames=16),
+        backend=backend,
+        check_agreement=True,
+    )
+    report = result.agreement
+    assert result.frames < 256 and [c.frame for c in report.checkpoints] == [result.frames]
+    assert report.passed and report.checkpoints[0].max_abs < 1e-6

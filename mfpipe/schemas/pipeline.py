@@ -88,7 +88,7 @@ class Convergence(Strict):
     themselves is under target_error (see mfpipe.convergence), or at max_frames."""
 
     target_error: float = Field(
-        0.002,
+        0.003,
         gt=0.0,
         lt=1.0,
         description="Estimated RMSE (linear RGB, 0..1) of the multi-frame against its converged "
