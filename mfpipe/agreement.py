@@ -105,11 +105,6 @@ class AgreementReport:
         """Whether every checkpoint is within tolerance."""
         return all(c.passed for c in self.checkpoints)
 
-    @property
-    def worst(self) -> Checkpoint | None:
-        """The first checkpoint over tolerance, or None."""
-        return next((c for c in self.checkpoints if not c.passed), None)
-
     def lines(self) -> list[str]:
         """One line per checkpoint, then the cost of the check."""
         out = [c.line(self.backend, self.other, self.tolerance) for c in self.checkpoints]
@@ -186,13 +181,14 @@ class AgreementCheck:
         }
         return result
 
-    def restart(self, what: Iterable[str] | None = None, pipeline: object = None) -> None:
+    def restart(self, what: Iterable[str] | None = None, pipeline: Pipeline | None = None) -> None:
         """Follow the run back to frame 0 (invalidate with what and pipeline, else restart)."""
         if what is None:
             self.other.restart()
         else:
-            self.other.invalidate(what, pipeline)  # type: ignore[arg-type]
+            self.other.invalidate(what, pipeline)
         self.report.checkpoints = []
+        self.report.tolerance = self.other.pipeline.agreement
 
     def close(self) -> None:
         """Release the second backend."""

@@ -152,7 +152,8 @@ def test_api_check_reports_every_checkpoint(backend: str) -> None:
 
 
 def test_check_is_off_by_default_and_final_when_asked(backend: str) -> None:
-    """No check unless asked; check_agreement=True with check: off compares the last frame."""
+    """No check unless asked; check_agreement=True with check: off compares the last frame;
+    the second backend follows restart() and invalidate()."""
     data = boxes_pipeline(BOXES, effects=EFFECTS, frames=3)
     assert mfpipe.render(data, backend=backend).agreement is None
     other = other_backend(backend)
@@ -165,6 +166,12 @@ def test_check_is_off_by_default_and_final_when_asked(backend: str) -> None:
         assert [c.frame for c in renderer.agreement.checkpoints] == [3]
         renderer.restart()
         assert renderer.agreement.checkpoints == []
+        renderer.invalidate(
+            {"camera"}, {**data, "scene": {**data["scene"], "camera": {"azimuth": 30}}}
+        )
+        renderer.run()
+        assert [c.frame for c in renderer.agreement.checkpoints] == [3]
+        assert renderer.agreement.passed and renderer.agreement.checkpoints[0].max_abs < 1e-6
 
 
 def test_a_second_backend_that_cannot_start_is_an_error(
