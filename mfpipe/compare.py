@@ -155,9 +155,13 @@ def pair_metrics(a: str, b: str, frames: int, x: np.ndarray, y: np.ndarray,
 
 def render_checkpoints(pipeline: Pipeline, backend: str, checkpoints: tuple[int | None, ...]
                        ) -> tuple[tuple[int, ...], dict[int, np.ndarray]]:
-    """The IF counts (None -> n, beyond n dropped) and one backend's multi-frame after each."""
+    """The IF counts (None -> n, beyond n dropped) and one backend's multi-frame after each.
+
+    frames: auto runs to max_frames here (stop_early=False), so every backend renders the
+    same frames whatever its estimate says.
+    """
     images = {}
-    with Renderer(pipeline, backend=backend) as renderer:
+    with Renderer(pipeline, backend=backend, stop_early=False) as renderer:
         counts = _counts(checkpoints, renderer.frames)
         for count in counts:
             renderer.step(count - renderer.frame)

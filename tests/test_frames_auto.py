@@ -19,7 +19,7 @@ from mfpipe.errors import PipelineError
 from mfpipe.imageio import read_image
 from mfpipe.plan import make_plan
 from mfpipe.prepare import prepare_scene
-from tests.helpers import boxes_pipeline
+from tests.helpers import boxes_pipeline, require_available
 
 BOXES = [
     {"x": 0, "y": 0, "width": 1, "depth": 1, "height": 2, "color": "#d95f02"},
@@ -175,3 +175,18 @@ def test_an_agreement_check_follows_an_auto_run(backend: str) -> None:
     report = result.agreement
     assert result.frames < 256 and [c.frame for c in report.checkpoints] == [result.frames]
     assert report.passed and report.checkpoints[0].max_abs < 1e-6
+
+
+def test_compare_runs_an_auto_pipeline_to_its_cap() -> None:
+    """`mfpipe compare` renders the same frames on each backend: all max_frames of them."""
+    from mfpipe.compare import compare
+
+    require_available("moderngl", "warp")
+    data = pipeline(target_error=0.5, max_frames=24, min_frames=8)  # the estimate stops at 8
+    result = compare(data)
+    assert result.checkpoints[-1] == 24 and result.passed
+    with mfpipe.Renderer(data, backend="moderngl", stop_early=False) as renderer:
+        renderer.run()
+        assert renderer.frame == 24
+        assert np.array_equal(result.images["moderngl"][24], renderer.image())
+    assert mfpipe.render(data, backend="moderngl").frames == 8
