@@ -201,8 +201,9 @@ def test_constant_image_accumulates_to_itself_in_every_format(
 ) -> None:
     """max |MF - stored(IF)| after 1, 2, 3, 100 and 2048 frames of the same IF.
 
-    SSAO with intensity 0 varies per frame only formally (ao = 1 exactly), so the planner keeps
-    n frames of one image. Frame 0 stores round(IF); after that IF - acc is under half a step
+    SSAO with a radius far under a pixel varies per frame only formally (every sample lands
+    on its own pixel, v = 0, so ao = 1 exactly), so the planner keeps n frames of one image
+    (intensity 0, which it prunes as a no-op, would plan n = 1). Frame 0 stores round(IF); after that IF - acc is under half a step
     and w <= 1/2, so nearest (8 bit) and nearest-even (16f) rounding return the stored value,
     and float32 has IF - acc = 0: the MF is round(IF) bit for bit in every frame. Stochastic
     rounding keeps each value on one of the two steps around IF: within one step (1/255).
@@ -210,7 +211,7 @@ def test_constant_image_accumulates_to_itself_in_every_format(
     fmt = accumulation["format"]
     pipeline = boxes_pipeline(
         [{"x": 0, "y": 0, "width": 1, "depth": 1, "height": 1, "color": "#d95f02"}],
-        effects=[{"type": "ssao", "intensity": 0.0, "samples_per_frame": 1}],
+        effects=[{"type": "ssao", "radius": 1e-6, "bias": 0.0, "samples_per_frame": 1}],
         frames=2048,
         accumulation=accumulation,
         output={"size": [4, 4]},
