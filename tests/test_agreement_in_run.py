@@ -198,7 +198,10 @@ def test_a_second_backend_that_cannot_start_is_an_error(
 
 
 def test_check_mode_is_validated() -> None:
-    """agreement.check takes off, final or checkpoints; checkpoints are frame counts >= 1."""
+    """agreement.check takes off, final or checkpoints (YAML's bare `off`, read as false, is
+    off); checkpoints are frame counts >= 1."""
+    yaml_off = boxes_pipeline(BOXES, agreement={"check": False})
+    assert mfpipe.load(yaml_off).agreement.check == "off"
     with pytest.raises(
         PipelineError, match=re.escape("agreement.check: Input should be 'off', 'final'")
     ):

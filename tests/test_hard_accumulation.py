@@ -203,10 +203,11 @@ def test_constant_image_accumulates_to_itself_in_every_format(
 
     SSAO with a radius far under a pixel varies per frame only formally (every sample lands
     on its own pixel, v = 0, so ao = 1 exactly), so the planner keeps n frames of one image
-    (intensity 0, which it prunes as a no-op, would plan n = 1). Frame 0 stores round(IF); after that IF - acc is under half a step
-    and w <= 1/2, so nearest (8 bit) and nearest-even (16f) rounding return the stored value,
-    and float32 has IF - acc = 0: the MF is round(IF) bit for bit in every frame. Stochastic
-    rounding keeps each value on one of the two steps around IF: within one step (1/255).
+    (intensity 0, which it prunes as a no-op, would plan n = 1). Frame 0 stores round(IF);
+    after that IF - acc is under half a step and w <= 1/2, so nearest (8 bit) and nearest-even
+    (16f) rounding return the stored value, and float32 has IF - acc = 0: the MF is round(IF)
+    bit for bit in every frame. Stochastic rounding keeps each value on one of the two steps
+    around IF: within one step (1/255).
     """
     fmt = accumulation["format"]
     pipeline = boxes_pipeline(

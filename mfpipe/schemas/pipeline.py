@@ -75,6 +75,12 @@ class Agreement(Strict):
         "multi-frame written); checkpoints (after each frame count in checkpoints, and the "
         "last). The run renders the same frames on a second backend, which roughly doubles it.",
     )
+    @field_validator("check", mode="before")
+    @classmethod
+    def _yaml_off(cls, value: object) -> object:
+        """YAML 1.1 reads a bare `off` as false: take it for "off"."""
+        return "off" if value is False else value
+
     checkpoints: list[Annotated[int, Field(ge=1, le=MAX_FRAMES)]] = Field(
         [1, 16],
         min_length=1,
