@@ -75,6 +75,7 @@ class Agreement(Strict):
         "multi-frame written); checkpoints (after each frame count in checkpoints, and the "
         "last). The run renders the same frames on a second backend, which roughly doubles it.",
     )
+
     @field_validator("check", mode="before")
     @classmethod
     def _yaml_off(cls, value: object) -> object:
