@@ -1,0 +1,105 @@
+"""What the study renders: stacks of effects, the options each sweep sets, and the `off` baseline.
+
+Every stack is each enabled effect alone plus all of them together ('all'). A sweep is an option
+that trades accuracy for time: the kernel, the accumulation format, or an effect's own (read
+from its rule). Every sweep also gets the setting `off`: the effects it concerns removed, so a
+reader sees what simulating them buys. Nothing here names an effect.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+
+from mfpipe import effects
+from mfpipe.effects import KERNEL_SWEEP, Sweep
+from mfpipe.schemas import Pipeline
+
+ALL = "all"
+"""The stack of every enabled effect together: the pipeline as written."""
+OFF = "off"
+"""The setting of a sweep with its effects not simulated at all."""
+FORMATS = (
+    ("rgba8", "nearest"),
+    ("rgba8", "stochastic"),
+    ("rgba16f", "nearest"),
+    ("rgba32f", "nearest"),
+)
+EFFECT_SWEEPS: dict[str, Sweep] = {
+    sweep.name: sweep for rule in effects.RULES for sweep in rule.sweeps
+}
+"""The effects' own sweeps (their rules'), by name; effects sharing one are swept together."""
+SWEEPS = (KERNEL_SWEEP.name, "format", *(n for n in EFFECT_SWEEPS if n != KERNEL_SWEEP.name))
+"""Every sweep, in report order: the kernel, the accumulation format, then the effects' own."""
+
+
+def stacks(pipeline: Pipeline) -> dict[str, dict]:
+    """Each enabled effect alone, and all of them together ('all'), as pipeline data."""
+    data = pipeline.model_dump()
+    enabled = [e for e in data["effects"] if e["enabled"]]
+    out = {e["type"]: {**data, "effects": [e]} for e in enabled}
+    if len(enabled) > 1:
+        out[ALL] = {**data, "effects": enabled}
+    return out
+
+
+def _has(effect: dict, sweep: str) -> bool:
+    """Whether the effect's rule sweeps this option (every effect is in the format sweep)."""
+    return sweep == "format" or any(s.name == sweep for s in effects.rule_for(effect).sweeps)
+
+
+def _swept(data: dict, sweep: Sweep, option: object) -> dict:
+    """The stack with the option set on every effect whose rule has this sweep."""
+    swept = [sweep.apply(e, option) if _has(e, sweep.name) else e for e in data["effects"]]
+    return {**data, "effects": swept}
+
+
+def without(data: dict, sweep: str) -> dict:
+    """The stack with the effects that this sweep concerns removed (the `off` setting)."""
+    return {**data, "effects": [e for e in data["effects"] if not _has(e, sweep)]}
+
+
+def variants(data: dict, sweeps: tuple[str, ...]) -> Iterator[tuple[str, str, dict]]:
+    """(sweep, setting, pipeline data) for every option of the requested sweeps that applies,
+    and `off` for each; the pipeline as written ('base') when no sweep applies."""
+    own = {s.name for e in data["effects"] for s in effects.rule_for(e).sweeps}
+    swept = False
+    for name in SWEEPS:
+        if name not in sweeps or (name != "format" and name not in own):
+            continue
+        swept = True
+        if name == "format":
+            for fmt, rounding in FORMATS:
+                accumulation = {"format": fmt, "rounding": rounding, "seed": 0}
+                yield "format", f"{fmt} {rounding}", {**data, "accumulation": accumulation}
+        else:
+            sweep = EFFECT_SWEEPS[name]
+            for option in sweep.options:
+                yield name, sweep.label.format(option), _swept(data, sweep, option)
+        yield name, OFF, without(data, name)
+    if not swept:
+        yield "base", "as written", data
+
+
+def reference_data(data: dict) -> dict:
+    """What every variant of a stack is measured against: the stack with each option that moves
+    the limit (SSAO samples, shadow map size) at its most accurate setting, so the errors of all
+    sweeps are errors against one image and can be compared (the Pareto front, the budget)."""
+    for sweep in EFFECT_SWEEPS.values():
+        if sweep.moves_limit and any(_has(e, sweep.name) for e in data["effects"]):
+            data = _swept(data, sweep, max(sweep.options))
+    return data
+
+
+def settings(data: dict) -> str:
+    """The swept options of a variant in one string, e.g. 'kernel=grid format=rgba8/nearest'."""
+    accumulation = data["accumulation"]
+    parts = {"format": f"{accumulation['format']}/{accumulation['rounding']}"}
+    for name, sweep in EFFECT_SWEEPS.items():
+        for effect in data["effects"]:
+            if _has(effect, name):
+                value = effect
+                for key in sweep.path:
+                    value = value[key]
+                parts.setdefault(name, str(value))
+    order = [n for n in SWEEPS if n in parts]
+    return " ".join(f"{n}={parts[n]}" for n in order)
