@@ -220,7 +220,7 @@ def cmd_accuracy(args: argparse.Namespace) -> int:
             frames=frames,
             sweeps=sweeps,
             modes=modes,
-            reference_frames=args.reference_frames,
+            reference_frames=args.reference_frames or size.reference_frames,
             use_cache=not args.no_cache,
             out=out,
             serial=args.serial,
@@ -306,7 +306,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--modes", help="own,prefix: own-n multi-frames and/or stopping early")
     p.add_argument("--full", action="store_true", help="n = 1..256 at 320x180 on every backend")
     p.add_argument("--budget", type=_seconds, help="print the best settings within, e.g. 2s")
-    p.add_argument("--reference-frames", type=_frames, default=1024, help="frames of the reference")
+    p.add_argument(
+        "--reference-frames", type=_frames, help="frames of the references (256; --full: 1024)"
+    )
     p.add_argument("--no-cache", action="store_true", help="recompute references")
     p.add_argument("--out", help="folder for rows.csv, report.json, plots and jobs/ (resume)")
     p.add_argument("--serial", action="store_true", help="run the jobs in this process")

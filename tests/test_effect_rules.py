@@ -279,7 +279,8 @@ def test_kernel_names_are_defined_once() -> None:
 
 
 def test_accuracy_sweeps_come_from_the_rules() -> None:
-    """Each stack is swept by its rules' options; the reference moves only with the limit."""
+    """Each stack is swept by its rules' options and `off`; the one reference of a stack has
+    every option that moves the limit at its most accurate setting."""
     data = mfpipe.load(edge_pipeline("kernels")).model_dump()
     stacks = accuracy.stacks(mfpipe.load(data))
     for stack, stack_data in stacks.items():
@@ -287,22 +288,26 @@ def test_accuracy_sweeps_come_from_the_rules() -> None:
         for sweep, option, variant in accuracy.variants(stack_data, accuracy.SWEEPS):
             got.setdefault(sweep, []).append(option)
             assert mfpipe.load(variant)
+            if option == accuracy.OFF:
+                assert len(variant["effects"]) < len(stack_data["effects"]), (stack, sweep)
         own = {s.name for e in stack_data["effects"] for s in effects.rule_for(e).sweeps}
         assert set(got) == own | {"format"}, stack
-        assert got["kernel"] == list(KINDS)
+        assert got["kernel"] == [*KINDS, accuracy.OFF]
     assert accuracy.SWEEPS == ("kernel", "format", "ssao_samples", "shadow_map")
     ssao = {"effects": [{"type": "ssao", "samples_per_frame": 4}]}
-    assert accuracy.reference_data(ssao, "ssao_samples")["effects"][0]["samples_per_frame"] == 16
-    assert accuracy.reference_data(ssao, "format") is ssao
+    assert accuracy.reference_data(ssao)["effects"][0]["samples_per_frame"] == 16
+    aa = {"effects": [{"type": "antialiasing"}]}
+    assert accuracy.reference_data(aa) is aa
 
 
 def test_the_planner_and_the_studies_name_no_effect() -> None:
     """Effect type strings appear in mfpipe/effects/ and mfpipe/schemas/, not in the planner,
     the scheduler, the references or the accuracy study."""
     pattern = re.compile(r"[\"'](" + "|".join(effects.BY_TYPE) + r")[\"']")
-    for name in ("plan", "scheduler", "references", "accuracy", "contract"):
-        text = (ROOT / "mfpipe" / f"{name}.py").read_text()
-        assert not pattern.search(text), name
+    paths = [ROOT / "mfpipe" / f"{name}.py" for name in ("plan", "scheduler", "references")]
+    paths += [ROOT / "mfpipe" / "contract.py", *(ROOT / "mfpipe" / "accuracy").glob("*.py")]
+    for path in paths:
+        assert not pattern.search(path.read_text()), path
 
 
 def test_rule_modules_are_small() -> None:

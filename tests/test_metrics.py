@@ -68,3 +68,52 @@ def test_flip_zero_for_identical_and_positive_for_different() -> None:
     a, b = images()
     assert metrics.flip(a, a) == pytest.approx(0.0, abs=1e-6)
     assert metrics.flip(a, b) > metrics.flip(a, a + 0.01)
+
+
+def test_masked_metrics_see_only_the_masked_pixels() -> None:
+    """An error confined to a quarter of the image: over that quarter RMSE is the error's own
+    (0.1/sqrt(3)), over the whole image half that; a full mask is the unmasked metric."""
+    a, _ = images()
+    b = a.copy()
+    b[:16, :20, 0] += 0.1
+    quarter = np.zeros(a.shape[:2], dtype=bool)
+    quarter[:16, :20] = True
+    full = np.ones_like(quarter)
+    assert metrics.rmse(a, b, quarter) == pytest.approx(0.1 / math.sqrt(3), rel=1e-5)
+    assert metrics.rmse(a, b) == pytest.approx(0.5 * 0.1 / math.sqrt(3), rel=1e-5)
+    assert metrics.rmse(a, b, ~quarter) == 0.0 and metrics.psnr(a, b, ~quarter) == math.inf
+    assert metrics.psnr(a, b, quarter) < metrics.psnr(a, b) - 5.0
+    assert metrics.ssim(a, b, full) == pytest.approx(metrics.ssim(a, b))
+    assert metrics.ssim(a, b, quarter) < metrics.ssim(a, b, ~quarter)
+
+
+def test_masked_metrics_refuse_a_wrong_mask_and_give_nan_for_an_empty_one() -> None:
+    """A mask of another size is an error; no pixel at all has no error (NaN)."""
+    a, b = images()
+    with pytest.raises(ValueError, match="mask of shape"):
+        metrics.rmse(a, b, np.ones((4, 4), dtype=bool))
+    empty = np.zeros(a.shape[:2], dtype=bool)
+    assert math.isnan(metrics.rmse(a, b, empty)) and math.isnan(metrics.psnr(a, b, empty))
+
+
+def test_ssim_map_leaves_out_the_border_the_window_does_not_fit() -> None:
+    """The per-pixel SSIM is NaN on the border skimage leaves out of its mean, defined inside."""
+    a, b = images()
+    values = metrics.ssim_map(a, b)
+    pad = metrics.SSIM_PAD
+    assert np.isnan(values[:pad]).all() and np.isnan(values[:, -pad:]).all()
+    assert np.isfinite(values[pad:-pad, pad:-pad]).all()
+
+
+@pytest.mark.skipif(not metrics.flip_available(), reason="flip-evaluator is not installed")
+def test_masked_flip_is_the_mean_of_the_flip_map_over_the_mask() -> None:
+    """Masked FLIP averages the per-pixel FLIP map over the mask; unmasked, over every pixel."""
+    a, _ = images()
+    b = a.copy()
+    b[:16, :20, :3] *= 0.5
+    quarter = np.zeros(a.shape[:2], dtype=bool)
+    quarter[:16, :20] = True
+    values = metrics.flip_map(a, b)
+    assert metrics.flip(a, b, quarter) == pytest.approx(values[quarter].mean())
+    assert metrics.flip(a, b) == pytest.approx(values.mean())
+    assert metrics.flip(a, b, quarter) > metrics.flip(a, b) > metrics.flip(a, b, ~quarter)

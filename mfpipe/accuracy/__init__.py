@@ -40,13 +40,16 @@ class Size:
 
     size: tuple[int, int]
     frames: tuple[int, ...]
+    reference_frames: int
     every_backend: bool
 
 
-DEFAULT = Size(size=(160, 90), frames=(1, 4, 16, 64), every_backend=False)
-"""`mfpipe accuracy`: small enough to finish in minutes on two cores, on the first backend."""
-FULL = Size(size=(320, 180), frames=(1, 2, 4, 8, 16, 32, 64, 128, 256), every_backend=True)
-"""`mfpipe accuracy --full`: the paper's frame counts up to 256, on every backend."""
+DEFAULT = Size((160, 90), (1, 4, 16, 64), 256, every_backend=False)
+"""`mfpipe accuracy`: small enough to finish in 3 minutes on two cores, on the first backend
+(references of 256 frames, four times the largest n)."""
+FULL = Size((320, 180), (1, 2, 4, 8, 16, 32, 64, 128, 256), 1024, every_backend=True)
+"""`mfpipe accuracy --full`: frame counts up to 256 against 1024-frame references, on every
+backend."""
 
 
 def accuracy(

@@ -94,7 +94,8 @@ class Job:
     references: tuple[Reference, ...]
     """What it is compared with: the converged reference, then the independent one."""
     region: tuple[Reference, ...]
-    """The converged stack, then the converged stack without each of its effects."""
+    """Pairs (flattened) of each of its effects alone, converged, and no effect at all: the
+    effect region is the union of the pixels each effect changes (mfpipe.accuracy.regions)."""
     threshold: float = THRESHOLD
 
     @property
@@ -127,13 +128,16 @@ def plan_jobs(
             best = reference_data(data)
             converged = Reference("converged", backend, best, reference_frames)
             refs = (converged, Reference("independent", backend, data))
-            region = (
-                converged,
-                *(
-                    Reference("converged", backend, {**best, "effects": others}, reference_frames)
-                    for k in range(len(best["effects"]))
-                    for others in [best["effects"][:k] + best["effects"][k + 1 :]]
-                ),
+            bare = Reference("converged", backend, {**best, "effects": []}, reference_frames)
+            region = tuple(
+                ref
+                for effect in best["effects"]
+                for ref in (
+                    Reference(
+                        "converged", backend, {**best, "effects": [effect]}, reference_frames
+                    ),
+                    bare,
+                )
             )
             for sweep, setting, variant in variants(data, sweeps):
                 varies = bool(effects.varying(load(variant)))
@@ -175,7 +179,8 @@ def run_job(
     """Render the job and return its rows; refs and region are make_reference's results for
     job.references and job.region (a missing independent reference is None)."""
     images = [image for _, image in region]  # type: ignore[misc]
-    regions = {"image": None, "effect": effect_region(images[0], images[1:], job.threshold)}
+    pairs = list(zip(images[::2], images[1::2], strict=True))
+    regions = {"image": None, "effect": effect_region(pairs, job.threshold)}
     rows = []
     base = {"stack": job.stack, "backend": job.backend, "sweep": job.sweep}
     base.update(setting=job.setting, mode=job.mode, settings=settings(job.data))
