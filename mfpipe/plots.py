@@ -97,7 +97,7 @@ def plot_sweep(rows: list[dict], title: str, path: Path, target_psnr: float) -> 
 
 def plot_pareto(points: list[dict], best: list[dict], title: str, path: Path) -> Path:
     """Effect-region RMSE against seconds for every swept setting and n (colour: sweep), the
-    Pareto front as a step line with its settings written beside it."""
+    Pareto front as a step line, its settings written beside it (one per 10 % step in error)."""
     fig, axes = _figure((9, 6), 1, 1)
     axis = axes[0][0]
     for sweep in dict.fromkeys(p["sweep"] for p in points):
@@ -113,7 +113,11 @@ def plot_pareto(points: list[dict], best: list[dict], title: str, path: Path) ->
         xs = [p["seconds"] for p in best]
         ys = [max(p["rmse"], 1e-7) for p in best]
         axis.step(xs, ys, where="post", color="black", lw=1, label="Pareto front")
+        labelled = math.inf
         for p, x, y in zip(best, xs, ys, strict=True):
+            if y > 0.9 * labelled:  # near-equal errors: one label for the step
+                continue
+            labelled = y
             axis.annotate(
                 f"{p['sweep']}={p['setting']} n={p['frames']}",
                 (x, y),

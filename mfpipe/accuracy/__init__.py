@@ -26,6 +26,7 @@ from mfpipe.accuracy.variants import (
     OFF,
     SWEEPS,
     reference_data,
+    settings,
     stacks,
     variants,
 )
@@ -81,6 +82,7 @@ def accuracy(
         "reference_frames": reference_frames,
         "region_threshold": THRESHOLD,
         "jobs": len(jobs),
+        "as_written": {name: settings(data) for name, data in stacks(base).items()},
     }
     try:
         outcome = run_jobs(jobs, out, use_cache, serial, workers, scheduler, progress)
