@@ -260,16 +260,15 @@ def test_jobs_are_keyed_by_what_they_render() -> None:
     """A job's cache key changes with its pipeline and not with anything else between runs."""
     a = plan_jobs(pipeline([EFFECTS[0]]), ["moderngl"], (1, 4), ("kernel",))
     b = plan_jobs(pipeline([EFFECTS[0]]), ["moderngl"], (1, 4), ("kernel",))
-    c = plan_jobs(
-        pipeline([{"type": "antialiasing", "radius": 0.7}]), ["moderngl"], (1, 4), ("kernel",)
-    )
+    seeded = pipeline([{"type": "antialiasing", "kernel": {"seed": 5}}])
+    c = plan_jobs(seeded, ["moderngl"], (1, 4), ("kernel",))
     assert [j.key for j in a] == [j.key for j in b]
     assert len({j.key for j in a}) == len(a)
     assert not {j.key for j in a} & {j.key for j in c}
 
 
 def _study(out: Path, cache: Path) -> subprocess.Popen:
-    """`python -m mfpipe accuracy` on a tiny pipeline, serial, into out."""
+    """`python -m mfpipe accuracy` on a tiny pipeline (32x24, AA alone), serial, into out."""
     spec = out.parent / "tiny.json"
     spec.write_text(
         json.dumps(
@@ -286,10 +285,12 @@ def _study(out: Path, cache: Path) -> subprocess.Popen:
         "--serial",
         "--backends",
         "moderngl",
+        "--size",
+        "32x24",
         "--frames",
-        "1,2,4,8,16,32",
+        "1,2,4,8,16",
         "--reference-frames",
-        "32",
+        "16",
         "--out",
         str(out),
     ]

@@ -72,11 +72,17 @@ class Reference:
 
 
 def make_reference(ref: Reference, use_cache: bool = True) -> tuple[str, np.ndarray] | None:
-    """(name, image) of a reference; None for an independent one the stack does not have."""
+    """(name, image) of a reference; None for an independent one the stack does not have.
+
+    The image is float32, as the reference cache stores it: a reference made now (which may
+    be float64, e.g. a box-filtered one) and one read from the cache give the same rows.
+    """
     pipeline = load(ref.data)
     if ref.kind == "converged":
-        return "converged", references.converged(pipeline, ref.backend, ref.frames, use_cache)
-    return references.independent(pipeline, ref.backend, use_cache)
+        made = "converged", references.converged(pipeline, ref.backend, ref.frames, use_cache)
+    else:
+        made = references.independent(pipeline, ref.backend, use_cache)
+    return None if made is None else (made[0], np.asarray(made[1], dtype=np.float32))
 
 
 @dataclass(frozen=True)
