@@ -1,9 +1,10 @@
 """The numbers the README's accuracy findings quote, printed as markdown from a study folder.
 
-Usage: ``python -m benchmarks.accuracy_findings OUT/ [--docs docs/]`` after
+Usage: ``python -m benchmarks.accuracy_findings OUT/ [--docs docs/ --name NAME]`` after
 ``mfpipe accuracy --out OUT/``. With --docs it also writes the study's table to
-docs/accuracy-study.txt and copies its plots to docs/images/accuracy-*.png, so the README's
-section can be regenerated after any change that moves numbers (kernels, shadows, references).
+docs/accuracy-NAME.txt and copies its main plots to docs/images/accuracy-NAME-*.png, so the
+README's section can be regenerated after any change that moves numbers (kernels, shadows,
+references).
 """
 
 from __future__ import annotations
@@ -11,7 +12,6 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import shutil
 from pathlib import Path
 
 from mfpipe.accuracy import OFF, TARGET_PSNR, Report, budget_answer
@@ -183,17 +183,42 @@ def findings(folder: Path) -> tuple[str, Report]:
     return "\n".join(lines), report
 
 
-def write_docs(folder: Path, report: Report, docs: Path) -> list[Path]:
-    """docs/accuracy-study.txt (the table) and docs/images/accuracy-*.png (the plots)."""
-    docs = Path(docs)
+FIGURES = (
+    ("antialiasing", "kernel"),
+    ("ssao", "ssao_samples"),
+    ("soft_shadows", "shadow_map"),
+    ("all", "format"),
+)
+"""(stack, sweep) plots copied to docs/ (of the first backend; the Pareto plot of each)."""
+
+
+def _small_png(source: Path, target: Path) -> None:
+    """The plot with a 64-colour palette (a third of the bytes; the lines stay sharp)."""
+    from PIL import Image
+
+    with Image.open(source) as image:
+        image.convert("RGB").quantize(colors=64).save(target, optimize=True)
+
+
+def write_docs(folder: Path, report: Report, docs: Path, name: str) -> list[Path]:
+    """docs/accuracy-NAME.txt (the table) and docs/images/accuracy-NAME-*.png (the Pareto plot
+    of each backend and the FIGURES plots of the first, against the independent reference
+    where there is one)."""
+    folder, docs = Path(folder), Path(docs)
     (docs / "images").mkdir(parents=True, exist_ok=True)
-    table = docs / "accuracy-study.txt"
+    table = docs / f"accuracy-{name}.txt"
     table.write_text(report.table() + "\n")
+    backends = report.meta["backends"]
+    plots = [folder / f"{b}-pareto.png" for b in backends]
+    for stack, sweep in FIGURES:
+        found = sorted(folder.glob(f"{backends[0]}-{stack}-{sweep}-*.png"))
+        independent = [p for p in found if not p.name.endswith("-converged.png")]
+        plots += (independent or found)[:1]
     written = [table]
-    for backend in report.meta["backends"]:
-        for plot in sorted(Path(folder).glob(f"{backend}-*.png")):
-            target = docs / "images" / f"accuracy-{plot.name}"
-            shutil.copyfile(plot, target)
+    for plot in plots:
+        if plot.exists():
+            target = docs / "images" / f"accuracy-{name}-{plot.name}"
+            _small_png(plot, target)
             written.append(target)
     return written
 
@@ -203,11 +228,12 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("folder", type=Path, help="the --out folder of `mfpipe accuracy`")
     parser.add_argument("--docs", type=Path, help="also write the table and plots here")
+    parser.add_argument("--name", default="study", help="docs file names: accuracy-NAME*")
     args = parser.parse_args(argv)
     text, report = findings(args.folder)
     print(text)
     if args.docs:
-        for path in write_docs(args.folder, report, args.docs):
+        for path in write_docs(args.folder, report, args.docs, args.name):
             print(f"wrote {path}")
     return 0
 
