@@ -375,3 +375,33 @@ def test_lens_view_keeps_the_focal_plane_fixed() -> None:
             (references.lens_view(view, np.array(lens), 5.0) @ [0.3, -0.2, -9.0, 1.0])[:2],
             [0.3, -0.2],
         )
+
+
+def test_the_budget_command_prints_the_best_row(tmp_path, capsys) -> None:
+    """`mfpipe accuracy --budget` prints, per backend, the settings and n of the lowest
+    effect-region error within the time, as report.json's rows give it, and says so when every
+    measured setting fits (more frames might do better)."""
+    from mfpipe.cli import main
+
+    spec = tmp_path / "aa.json"
+    spec.write_text(json.dumps(boxes_pipeline(BOXES, effects=EFFECTS[:1])))
+    argv = ["accuracy", str(spec), "--serial", "--backends", "moderngl", "--size", "32x24"]
+    argv += ["--frames", "1,4", "--sweeps", "kernel", "--modes", "own", "--reference-frames"]
+    code = main([*argv, "8", "--budget", "10s", "--out", str(tmp_path / "acc"), "-q"])
+    line, *notes = capsys.readouterr().out.splitlines()
+    rows = json.loads((tmp_path / "acc" / "report.json").read_text())["rows"]
+    best = best_within(rows, 10.0, "moderngl")
+    assert code == 0 and best is not None
+    assert f"within 10 s: {best['settings']} n={best['frames']} " in line
+    longest = max(r["seconds"] for r in candidates(rows, "moderngl", "antialiasing"))
+    fits = [n for n in notes if n.startswith("  every measured setting fits in 10 s")]
+    assert len(notes) == len(fits) == (1 if longest <= 10 else 0)
+
+
+def test_a_bad_budget_names_the_flag(capsys) -> None:
+    """--budget takes a positive time; anything else is refused by the flag."""
+    from mfpipe.cli import main
+
+    with pytest.raises(SystemExit):
+        main(["accuracy", "--budget", "soon"])
+    assert "argument --budget: 'soon' is not a time" in capsys.readouterr().err
