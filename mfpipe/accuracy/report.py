@@ -96,7 +96,11 @@ class Report:
             f"{'backend':<9}{'stack':<15}{'sweep':<13}{'setting':<18}{'mode':<7}{'reference':<13}"
             f"{'n@40dB':>7}{'s@40dB':>8}{'n':>5}{'dB image':>9}{'dB effect':>10}{'ms/frame':>9}"
         )
-        lines = [head, "-" * len(head)]
+        caption = (
+            f"n@40dB, s@40dB: first own n (or prefix read-back) at PSNR {self.target_psnr:g} dB "
+            "on the effect region, and its seconds; dB image / dB effect: PSNR at the largest n"
+        )
+        lines = [caption, "", head, "-" * len(head)]
         for r in self.reached():
             if r["region"] != "effect":
                 continue
