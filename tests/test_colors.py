@@ -159,15 +159,16 @@ def test_to_srgb_on_a_result_image() -> None:
 
 
 def test_plot_sweep_leaves_the_callers_matplotlib_backend(tmp_path: Path) -> None:
-    """A notebook's backend stays what it was (the old plot switched it to Agg); the plot is a
-    900 x 360 PNG all the same."""
+    """A notebook's backend stays what it was (the old plot switched it to Agg); the plot is an
+    880 x 600 PNG all the same."""
     from mfpipe.imageio import read_image
     from mfpipe.plots import plot_sweep
 
     rows = [
-        {"option": option, "frames": f, "seconds": 0.01 * f, "rmse": 0.1 * s / math.sqrt(f),
-         "psnr": -20 * math.log10(0.1 * s / math.sqrt(f))}
-        for option, s in (("a", 1.0), ("b", 0.7)) for f in (1, 2, 4, 8, 16)
+        {"setting": setting, "mode": mode, "region": region, "frames": f, "seconds": 0.01 * f,
+         "rmse": 0.1 * s / math.sqrt(f), "psnr": -20 * math.log10(0.1 * s / math.sqrt(f))}
+        for setting, s in (("a", 1.0), ("b", 0.7)) for f in (1, 2, 4, 8, 16)
+        for mode in ("own", "prefix") for region in ("image", "effect")
     ]  # fmt: skip
     saved = matplotlib.rcParams._get("backend")  # unresolved: reading it would pick a backend
     try:
@@ -177,4 +178,4 @@ def test_plot_sweep_leaves_the_callers_matplotlib_backend(tmp_path: Path) -> Non
     finally:
         matplotlib.rcParams["backend"] = saved
     pixels, _ = read_image(tmp_path / "sweep.png")
-    assert pixels.shape[:2] == (360, 900) and pixels[..., :3].std() > 0.05
+    assert pixels.shape[:2] == (600, 880) and pixels[..., :3].std() > 0.05
