@@ -84,16 +84,14 @@ def test_error_decreases_with_frames(backend: str, effect: dict) -> None:
     assert all(b < 1.25 * a for a, b in itertools.pairwise(errors)), errors
 
 
-def test_aa_converges_to_the_supersampled_reference(backend: str) -> None:
-    """A 64-frame shuffled-Poisson multi-frame reaches >= 38 dB PSNR against the 8x8
-    box-filtered frame (measured about 43-49 dB); a single frame is far off (< 32 dB)."""
+def test_aa_converges_to_the_raytraced_reference(backend: str) -> None:
+    """A 64-frame shuffled-Poisson multi-frame reaches >= 38 dB PSNR against the ray-traced
+    pixel-box coverage (measured about 46 dB); a single frame is far off (< 32 dB, about 25)."""
     p = pipeline([EFFECTS[0]])
-    ref = references.supersampled(p, backend)
     report = accuracy(p, [backend], frames=(1, 64), sweeps=(), modes=("own",), reference_frames=64)
-    rows = pick(report.rows, reference="supersampled", region="image")
+    rows = pick(report.rows, reference="raytraced", region="image")
     psnr = {r["frames"]: r["psnr"] for r in rows}
     assert psnr[64] >= 38.0 and psnr[1] < 32.0, psnr
-    assert ref.shape == (48, 64, 4)
 
 
 def test_own_n_and_prefix_are_different_runs(backend: str) -> None:
@@ -114,13 +112,13 @@ def test_own_n_and_prefix_are_different_runs(backend: str) -> None:
         assert [r["rmse"] for r in at[4][0]] != [r["rmse"] for r in at[4][1]], setting
 
 
-def test_thin_lens_reference_matches_the_vertex_offset_dof(backend: str) -> None:
-    """Two code paths to one thin lens: the camera moved on the lens (CPU matrices) and the
-    view-space vertex offset agree once both have converged (>= 35 dB)."""
+def test_vertex_offset_dof_converges_to_the_ray_traced_thin_lens(backend: str) -> None:
+    """The rasterizers' view-space vertex offset and the ray tracer's lens rays (no shared code)
+    agree once converged (>= 35 dB; measured about 58 dB)."""
     p = pipeline([EFFECTS[1]])
-    lens = references.thin_lens(p, backend, samples=256)
+    name, lens = references.independent(p, backend)
     offset = references.converged(p, backend, frames=256)
-    assert metrics.psnr(lens, offset) >= 35.0
+    assert name == "raytraced" and metrics.psnr(lens, offset) >= 35.0
 
 
 def test_numbers_come_from_real_renders(backend: str) -> None:
@@ -185,7 +183,7 @@ def test_report_files_columns_and_target_crossings(backend: str, tmp_path) -> No
         table = list(csv.DictReader(f))
     assert tuple(table[0]) == COLUMNS and len(table) == len(report.rows)
     assert {r["region"] for r in table} == {"image", "effect"}
-    assert {r["reference"] for r in table} == {"converged", "supersampled"}
+    assert {r["reference"] for r in table} == {"converged", "raytraced"}
     saved = json.loads((tmp_path / "report.json").read_text())
     assert {c["setting"] for c in saved["frame_cost"]} >= {"rgba8 nearest", OFF}
     assert saved["pareto"][backend] == front(candidates(report.rows, backend, "antialiasing"))
@@ -362,19 +360,6 @@ def test_stacks_are_each_effect_alone_and_all() -> None:
     """The study's stacks: one per enabled effect, plus all of them together."""
     names = list(stacks(pipeline(EFFECTS)))
     assert names == ["antialiasing", "depth_of_field", "ssao", "soft_shadows", "all"]
-
-
-def test_lens_view_keeps_the_focal_plane_fixed() -> None:
-    """A point at view depth f projects to the same place from every lens position."""
-    view = np.eye(4)
-    point = np.array([0.3, -0.2, -5.0, 1.0])
-    for lens in ([0.1, 0.0], [0.0, -0.2], [0.05, 0.05]):
-        moved = references.lens_view(view, np.array(lens), 5.0) @ point
-        np.testing.assert_allclose(moved[:2] / -moved[2], point[:2] / -point[2], atol=1e-12)
-        assert not np.allclose(
-            (references.lens_view(view, np.array(lens), 5.0) @ [0.3, -0.2, -9.0, 1.0])[:2],
-            [0.3, -0.2],
-        )
 
 
 def test_the_budget_command_prints_the_best_row(tmp_path, capsys) -> None:
