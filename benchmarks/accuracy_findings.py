@@ -15,6 +15,7 @@ import math
 from pathlib import Path
 
 from mfpipe.accuracy import OFF, TARGET_PSNR, Report, budget_answer
+from mfpipe.accuracy.report import report_from_json
 
 BUDGETS = (0.1, 0.5, 2.0)
 
@@ -161,8 +162,7 @@ def frame_costs(report: Report) -> list[str]:
 
 def findings(folder: Path) -> tuple[str, Report]:
     """The markdown of every finding, and the report it came from."""
-    data = json.loads((Path(folder) / "report.json").read_text())
-    report = Report(data["rows"], data["meta"])
+    report = report_from_json(json.loads((Path(folder) / "report.json").read_text()))
     meta, rows = report.meta, report.rows
     size = tuple(meta["size"])
     lines = [

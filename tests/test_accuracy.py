@@ -390,3 +390,22 @@ def test_a_bad_budget_names_the_flag(capsys) -> None:
     with pytest.raises(SystemExit):
         main(["accuracy", "--budget", "soon"])
     assert "argument --budget: 'soon' is not a time" in capsys.readouterr().err
+
+
+def test_report_json_is_strict_and_reads_back(tmp_path) -> None:
+    """report.json has no NaN or Infinity (strict JSON parsers reject them): identical images
+    (PSNR inf) and an empty region (NaN) are null there, and reading it back restores them."""
+    from mfpipe.accuracy.report import Report, report_from_json
+
+    base = {c: "x" for c in COLUMNS} | {"frames": 1, "seconds": 0.1, "share": 0.0, "flip": None}
+    rows = [
+        base | {"region": "image", "rmse": 0.0, "psnr": math.inf, "ssim": 1.0},
+        base | {"region": "effect", "rmse": math.nan, "psnr": math.nan, "ssim": math.nan},
+    ]
+    write_report(Report(rows, {"size": [4, 4]}), tmp_path, plots=False)
+    text = (tmp_path / "report.json").read_text()
+    data = json.loads(text, parse_constant=lambda name: pytest.fail(f"{name} in report.json"))
+    back = report_from_json(data).rows
+    assert back[0]["psnr"] == math.inf and back[0]["rmse"] == 0.0
+    assert all(math.isnan(back[1][k]) for k in ("rmse", "psnr", "ssim"))
+    assert back[1]["flip"] is None

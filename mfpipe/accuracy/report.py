@@ -2,7 +2,9 @@
 
 rows.csv has one row per (job readback, reference, region) with the columns of
 mfpipe.accuracy.jobs.COLUMNS; report.json holds the rows, the per-frame cost of every setting,
-the first frame count at the target PSNR, the Pareto fronts and the study's parameters.
+the first frame count at the target PSNR, the Pareto fronts and the study's parameters. JSON has
+no inf or NaN, so report.json writes null for them (PSNR of identical images, metrics of an
+empty region) and `Report.from_json` restores them; rows.csv writes inf and nan.
 """
 
 from __future__ import annotations
@@ -10,6 +12,7 @@ from __future__ import annotations
 import csv
 import io
 import json
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -127,6 +130,40 @@ class Report:
         }
 
 
+RESTORED = ("rmse", "psnr", "ssim")
+"""The measured columns whose null in report.json stands for inf or NaN (FLIP's null may also
+mean that FLIP is not installed, so it stays None)."""
+
+
+def _strict(value: object) -> object:
+    """The value with every non-finite float replaced by None, for strict JSON."""
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    if isinstance(value, dict):
+        return {k: _strict(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_strict(v) for v in value]
+    return value
+
+
+def _restored(row: dict) -> dict:
+    """A row read from report.json with its null metrics back as floats: PSNR inf where the
+    RMSE is 0 (identical images), NaN otherwise."""
+    out = dict(row)
+    for name in RESTORED:
+        if name in out and out[name] is None:
+            identical = name == "psnr" and out.get("rmse") == 0.0
+            out[name] = math.inf if identical else math.nan
+    return out
+
+
+def report_from_json(data: dict) -> Report:
+    """The Report that report.json holds (its rows, parameters and target)."""
+    return Report(
+        [_restored(r) for r in data["rows"]], data["meta"], data.get("target_psnr", TARGET_PSNR)
+    )
+
+
 def _text(folder: Path, name: str, text: str) -> Path:
     with atomic_path(folder / name) as tmp:
         tmp.write_text(text)
@@ -144,7 +181,11 @@ def write_report(report: Report, folder: Path, plots: bool = True) -> list[Path]
     writer.writerows(report.rows)
     written = [
         _text(folder, "rows.csv", buffer.getvalue()),
-        _text(folder, "report.json", json.dumps(report.as_json(), indent=1)),
+        _text(
+            folder,
+            "report.json",
+            json.dumps(_strict(report.as_json()), indent=1, allow_nan=False),
+        ),
     ]
     if not plots or not report.rows:
         return written
