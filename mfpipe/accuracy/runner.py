@@ -122,7 +122,7 @@ def _distributed(
             n_workers=workers,
             threads_per_worker=1,
             processes=True,
-            dashboard_address=None,
+            dashboard_address=":0",  # a free port: never "8787 is already in use"
             silence_logs=logging.ERROR,
         )
     client = Client(scheduler or cluster)
