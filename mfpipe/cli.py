@@ -162,6 +162,7 @@ def cmd_render(args: argparse.Namespace) -> int:
         save_frames=args.save_frames or [],
         quiet=args.quiet,
         check_agreement=args.check_agreement,
+        profile=args.profile,
     )
 
 
@@ -304,6 +305,11 @@ def build_parser() -> argparse.ArgumentParser:
         type=_frame_list,
         metavar="1,4,16,64",
         help="also write these progressive stages and a side-by-side strip",
+    )
+    p.add_argument(
+        "--profile",
+        action="store_true",
+        help="time every pass (synchronised, a little slower) and print the per-pass table",
     )
     p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     p = add("compare", cmd_compare, "render on several backends and compare the results")

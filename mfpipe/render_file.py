@@ -22,6 +22,7 @@ import numpy as np
 
 from mfpipe import backends
 from mfpipe.imageio import check_output, write_image
+from mfpipe.profile import table as profile_table
 from mfpipe.scheduler import Renderer, run_metadata, with_overrides
 from mfpipe.schemas import Pipeline
 
@@ -146,9 +147,11 @@ def render_to_file(
     save_frames: list[int] | None = None,
     quiet: bool = False,
     check_agreement: bool | str | None = None,
+    profile: bool = False,
 ) -> int:
     """Render and write; returns the exit code (0; 1 when an agreement check is over
-    tolerance, after writing; 128 + signal number after an interrupt)."""
+    tolerance, after writing; 128 + signal number after an interrupt). profile: print the
+    per-pass profile (mfpipe.profile) after writing."""
     pipeline = with_overrides(pipeline, frames, size)
     output = Path(output) if output else pipeline.output.path
     requested = sorted(set(save_frames or []))
@@ -158,7 +161,9 @@ def render_to_file(
         check_output(path)
     with StopRequests() as stop:
         try:
-            return _render(pipeline, output, backend, requested, quiet, stop, check_agreement)
+            return _render(
+                pipeline, output, backend, requested, quiet, stop, check_agreement, profile
+            )
         except Interrupted as exc:
             if stop.deferred:  # a second signal inside a frame: its state is half updated
                 what = f"interrupted twice ({exc}): stopped at once without saving"
@@ -192,9 +197,10 @@ def _render(
     quiet: bool,
     stop: StopRequests,
     check_agreement: bool | str | None,
+    profile: bool,
 ) -> int:
     """The accumulation loop and the writes of render_to_file (signals handled by stop)."""
-    with Renderer(pipeline, backend, check_agreement=check_agreement) as renderer:
+    with Renderer(pipeline, backend, profile=profile, check_agreement=check_agreement) as renderer:
         _note_fallback(renderer)
         n = renderer.frames
         stages = [f for f in requested if f <= n]
@@ -259,6 +265,8 @@ def _render(
             f"{1000 * float(np.mean(times)):.1f} ms per frame",
             file=sys.stderr,
         )
+        if profile:
+            print(profile_table(renderer.backend, times), file=sys.stderr)
         rule = renderer.stop_rule
         if rule is not None and rule.estimates:
             last = rule.estimates[-1]

@@ -46,7 +46,7 @@ class Backend(ABC):
     Lifecycle: ``open(scene, plan)`` once, then per frame ``render(frame, dirty)`` and
     ``accumulate(weight)``, ``read(...)`` when a caller asks, ``close()`` at the end (also by
     leaving a ``with`` block). Images come back float32, top row first. ``profile``,
-    ``pass_times`` and ``setup_times`` are plain attributes every backend has.
+    ``pass_times``, ``sync_times`` and ``setup_times`` are plain attributes every backend has.
     """
 
     name: ClassVar[str]
@@ -63,22 +63,34 @@ class Backend(ABC):
         """When True, every pass is synchronised and timed into pass_times (slower); the
         scheduler sets it before open()."""
         self.pass_times: dict[str, list[float]] = defaultdict(list)
-        """Seconds of each run of each pass, by pass name (only while profile is True)."""
+        """Seconds of each run of each pass, by pass name, up to the end of its work (only
+        while profile is True)."""
+        self.sync_times: list[float] = []
+        """Seconds of the sync profiling adds before each timed pass (nothing is pending then,
+        so this is the sync's own cost), one per pass run (only while profile is True)."""
         self.setup_times: dict[str, float] = {}
         """Seconds of the parts of the last open(), by name (e.g. warp's 'compile:<module>');
         the scheduler reports them as 'open:<name>'. {} when the backend times nothing."""
 
     @contextmanager
     def timed(self, name: str) -> Iterator[None]:
-        """Time a pass into pass_times when profiling; otherwise just run it."""
+        """Time a pass when profiling: a sync before it (its cost into sync_times), then the
+        pass and a sync that waits for its work (into pass_times). Otherwise no sync at all."""
         if not self.profile:
             yield
             return
+        before = time.perf_counter()
         self.sync()
         start = time.perf_counter()
         yield
         self.sync()
         self.pass_times[name].append(time.perf_counter() - start)
+        self.sync_times.append(start - before)
+
+    def clear_profile(self) -> None:
+        """Forget the pass and sync times recorded so far (e.g. those of warm-up frames)."""
+        self.pass_times.clear()
+        self.sync_times.clear()
 
     def update(self, plan: Plan) -> None:
         """Take a new plan with the same passes, size and format (new camera, light, samples).
