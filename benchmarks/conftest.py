@@ -9,7 +9,17 @@ from __future__ import annotations
 import pytest
 
 SCENES = {"small": 96, "medium": 6693, "large": 22840}
-EFFECT_STACKS = ("none", "antialiasing", "depth_of_field", "ssao", "soft_shadows", "all")
+EFFECT_STACKS = (
+    "none",
+    "antialiasing",
+    "depth_of_field",
+    "ssao",
+    "soft_shadows",
+    "paper",
+    "all",
+)
+"""Effect stacks: none, each effect alone, the paper's benchmark stack (AA + DoF + SSAO, its
+1 695 ms per MF(32) on a GT 650M) and all four (see scenarios.STACKS)."""
 SIZES = ("1280x720", "1920x1080")
 
 

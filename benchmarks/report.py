@@ -1,7 +1,8 @@
 """Turn a pytest-benchmark JSON file into markdown tables with the ratios that matter.
 
 Usage: ``python benchmarks/report.py .benchmarks/.../0001_run.json > table.md``. Ratios are taken
-within the one run (warp / moderngl, all effects / no effects), never across runs.
+within the one run (warp / moderngl, all effects / no effects, MF32 / 32 IF), never across runs.
+The per-pass profiles (test_pass_profile) follow as one table per case.
 """
 
 from __future__ import annotations
@@ -17,6 +18,8 @@ def _cases(data: dict) -> dict[tuple, float]:
     out = {}
     for bench in data["benchmarks"]:
         p = bench["params"]
+        if "profile" in bench["extra_info"]:
+            continue
         measure = p.get("measure", "setup")
         key = (measure, p["scene"], p["size"], p.get("effects", "all"), p["backend"])
         out[key] = bench["stats"]["median"]
@@ -49,21 +52,68 @@ def markdown(data: dict) -> str:
         head = " | ".join(f"{b} ms" for b in backends)
         lines += [
             f"\n### {measure}\n",
-            f"| scene | size | effects | {head} | warp/moderngl | all/none ({backends[0]}) |",
+            f"| scene | size | effects | {head} | warp/moderngl | stack/none ({backends[0]}) |",
             "|" + "---|" * (len(backends) + 5),
         ]
+        if measure == "MF32":
+            lines[-2] += " MF32/32 IF |"
+            lines[-1] += "---|"
         for key in keys:
             per = rows[key]
             none = rows.get((measure, key[1], key[2], "none"), {}).get(backends[0])
-            all_over_none = _ratio(per.get(backends[0]), none) if key[3] == "all" else ""
+            all_over_none = _ratio(per.get(backends[0]), none) if key[3] != "none" else ""
             cells = " | ".join(_ms(per.get(b)) for b in backends)
-            lines.append(
+            line = (
                 f"| {key[1]} | {key[2]} | {key[3]} | {cells} | "
                 f"{_ratio(per.get('warp'), per.get('moderngl'))} | {all_over_none} |"
             )
+            if measure == "MF32":
+                ifs = rows.get(("IF", *key[1:]), {})
+                line += (
+                    " "
+                    + " / ".join(
+                        _ratio(per.get(b), None if ifs.get(b) is None else 32 * ifs[b])
+                        for b in backends
+                    )
+                    + " |"
+                )
+            lines.append(line)
+    lines += profiles(data)
     machine = data.get("machine_info", {})
     cpu = machine.get("cpu", {}).get("brand_raw", machine.get("processor", "?"))
     return f"Machine: {cpu}, {machine.get('system', '')} (CPU only)\n" + "\n".join(lines) + "\n"
+
+
+def profiles(data: dict) -> list[str]:
+    """One table per profiled case: ms per frame and share of each pass, backends side by side
+    (the profiling syncs, the rest of the frame and the whole frame last)."""
+    cases: dict[tuple, dict[str, dict]] = defaultdict(dict)
+    for bench in data["benchmarks"]:
+        if "profile" in bench["extra_info"]:
+            p = bench["params"]
+            cases[(p["scene"], p["size"], p["effects"])][p["backend"]] = bench["extra_info"]
+    lines = []
+    for (scene, size, effects), per in sorted(cases.items()):
+        backends = sorted(per)
+        head = " | ".join(f"{b} ms/frame | {b} share" for b in backends)
+        lines += [
+            f"\n### Profile: {scene}, {size}, {effects} (MF32, every pass synchronised)\n",
+            f"| pass | {head} |",
+            "|---|" + "---|---|" * len(backends),
+        ]
+        names = list(dict.fromkeys(n for b in backends for n in per[b]["profile"]))
+        for name in names:
+            cells = []
+            for b in backends:
+                row = per[b]["profile"].get(name)
+                frame = per[b]["profile"]["frame"]["ms_per_frame"]
+                if row is None:
+                    cells += ["-", "-"]
+                else:
+                    ms = row["ms_per_frame"]
+                    cells += [f"{ms:.2f}", f"{100 * ms / frame:.0f} %"]
+            lines.append(f"| {name} | " + " | ".join(cells) + " |")
+    return lines
 
 
 def main(argv: list[str]) -> int:

@@ -13,20 +13,22 @@ EFFECTS = {
 """Per-IF settings as cheap as the paper's (Fig. 2: "a simplified shadow pass and 4 SSAO samples
 per IF are sufficient"): the accumulation supplies the quality."""
 
+STACKS = {
+    "none": (),
+    **{name: (name,) for name in EFFECTS},
+    "paper": ("antialiasing", "depth_of_field", "ssao"),
+    "all": tuple(EFFECTS),
+}
+"""The effects of each stack of conftest.EFFECT_STACKS; "paper" is the paper's benchmark stack
+(AA, DoF and SSAO, no soft shadows)."""
+
 
 def pipeline(scene: str, effects: str, size: str, frames: int) -> dict:
     """The pipeline of one benchmark case."""
     width, height = (int(v) for v in size.split("x"))
-    stack = (
-        list(EFFECTS.values())
-        if effects == "all"
-        else [EFFECTS[effects]]
-        if effects in EFFECTS
-        else []
-    )
     return {
         "scene": {"layers": [{"type": "generated", "count": SCENES[scene], "seed": 1}]},
-        "effects": stack,
+        "effects": [EFFECTS[name] for name in STACKS[effects]],
         "frames": frames,
         "output": {"size": [width, height]},
     }
