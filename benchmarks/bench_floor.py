@@ -1,0 +1,84 @@
+"""Floors for the per-pass profile: what the hardware does at the least for a pass.
+
+* ``test_raw_geometry``: llvmpipe drawing a benchmark city's triangles with the plainest
+  shaders (transform only; one constant colour into rgba8, or 16 bytes into rgba32f like the
+  G-buffer) and a depth test: the geometry pass cannot be cheaper on this rasterizer.
+* ``test_memory_stream``: numpy copying one 16-byte-per-pixel image (read + write): the time
+  per byte streamed, from which a full-screen pass's floor is its bytes read and written.
+
+Run ``pytest benchmarks/bench_floor.py --scenes large --sizes 1280x720``.
+"""
+
+from __future__ import annotations
+
+import warnings
+
+import moderngl
+import numpy as np
+import pytest
+
+from benchmarks.scenarios import pipeline
+from mfpipe.backends.moderngl.context import mat4
+from mfpipe.loader import load
+from mfpipe.plan import make_plan
+from mfpipe.prepare import prepare_scene
+
+VERTEX = """
+#version 330 core
+uniform mat4 view;
+uniform mat4 proj;
+in vec3 in_position;
+void main() { gl_Position = proj * (view * vec4(in_position, 1.0)); }
+"""
+FRAGMENT = """
+#version 330 core
+out vec4 colour;
+void main() { colour = vec4(1.0, gl_FragCoord.z, 0.0, float(gl_PrimitiveID)); }
+"""
+
+
+@pytest.mark.parametrize("target", ["rgba8", "rgba32f"])
+def test_raw_geometry(benchmark, scene: str, size: str, target: str) -> None:
+    """One clear and draw of the scene's triangles (back faces culled, depth GREATER), glFinish."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        piped = load(pipeline(scene, "none", size, 1))
+        prepared = prepare_scene(piped.scene)
+        plan = make_plan(piped, prepared)
+    ctx = moderngl.create_context(standalone=True, backend="egl", require=330)
+    try:
+        program = ctx.program(vertex_shader=VERTEX, fragment_shader=FRAGMENT)
+        program["view"].write(mat4(plan.camera.view))
+        program["proj"].write(mat4(plan.camera.proj))
+        corners = np.ascontiguousarray(prepared.positions.reshape(-1, 3), np.float32)
+        vao = ctx.vertex_array(program, [(ctx.buffer(corners.tobytes()), "3f", "in_position")])
+        dtype = "f1" if target == "rgba8" else "f4"
+        colour = ctx.renderbuffer(plan.size, 4, dtype=dtype)
+        framebuffer = ctx.framebuffer([colour], ctx.depth_renderbuffer(plan.size))
+
+        def draw() -> None:
+            framebuffer.use()
+            framebuffer.clear(0.0, 0.0, 0.0, 0.0, depth=0.0)
+            ctx.enable_only(moderngl.DEPTH_TEST | moderngl.CULL_FACE)
+            ctx.depth_func = ">"
+            vao.render(moderngl.TRIANGLES)
+            ctx.finish()
+
+        benchmark.pedantic(draw, rounds=10, warmup_rounds=2)
+        benchmark.extra_info["triangles"] = prepared.triangle_count
+        covered = np.frombuffer(
+            framebuffer.read(components=4), np.uint8 if dtype == "f1" else np.float32
+        )
+        assert covered.any()  # something was drawn
+    finally:
+        ctx.release()
+
+
+def test_memory_stream(benchmark, size: str) -> None:
+    """Copy one rgba32f image (read 16 B and write 16 B per pixel) with numpy, one thread."""
+    width, height = (int(v) for v in size.split("x"))
+    source = np.random.default_rng(1).random((height, width, 4), dtype=np.float32)
+    target = np.empty_like(source)
+    benchmark.pedantic(np.copyto, args=(target, source), rounds=20, warmup_rounds=2)
+    benchmark.extra_info["bytes"] = 2 * source.nbytes
+    assert np.array_equal(target, source)
