@@ -11,7 +11,7 @@ import numpy as np
 from mfpipe.contract import PreparedScene
 from mfpipe.errors import SceneError
 from mfpipe.schemas import Scene
-from mfpipe.sources import Triangles, build_layer
+from mfpipe.sources import Triangles, build_layers
 from mfpipe.sources.notes import collected
 from mfpipe.srgb import srgb_to_linear
 
@@ -87,5 +87,5 @@ def prepare_scene(scene: Scene) -> PreparedScene:
 def _build_layers(scene: Scene) -> tuple[Triangles, tuple[str, ...]]:
     """Every layer's triangles, and the data notes they gave (each once, in order)."""
     with collected() as notes:
-        data = Triangles.concatenate([build_layer(layer) for layer in scene.layers])
+        data = Triangles.concatenate(build_layers(scene.layers))
     return data, tuple(dict.fromkeys(notes))

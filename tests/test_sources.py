@@ -573,7 +573,7 @@ def test_scene_errors_name_the_layer_field_they_are_about(tmp_path: Path) -> Non
                     "color": {"field": "owner"}}, ("color", "field"), "no field 'owner'"),
         (treemap | {"source": {"type": "json", "path": str(csv)}}, ("source", "path"),
          "cannot be read as JSON"),
-        ({"type": "extrude", "path": str(csv)}, ("path",), "cannot be read as GeoJSON"),
+        ({"type": "extrude", "path": str(csv)}, ("path",), "has no geometry column"),
         ({"type": "extrude", "path": str(GEOJSON), "join": {"path": str(csv), "column": "key"}},
          ("join", "column"), "no field 'key'"),
         ({"type": "mesh", "path": str(csv)}, ("path",), "cannot be read as a mesh"),

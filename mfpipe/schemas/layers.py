@@ -27,6 +27,43 @@ def _existing_folder(path: Path) -> Path:
 InputFolder = Annotated[OutputPath, AfterValidator(_existing_folder)]
 """A folder the pipeline reads; relative to the pipeline file's folder; must exist."""
 
+PROJECTION_KEYWORDS = ("auto", "none", "transverse_mercator")
+
+
+def _crs_text(text: str) -> str:
+    """Require a CRS that pyproj accepts (EPSG code, PROJ string, WKT); one line if not."""
+    from pyproj import CRS
+    from pyproj.exceptions import CRSError
+
+    try:
+        CRS.from_user_input(text)
+    except CRSError as exc:
+        reason = str(exc).strip().splitlines()[0]
+        raise ValueError(f"pyproj does not accept the CRS {text!r}: {reason}") from None
+    return text
+
+
+def _projection_text(text: str) -> str:
+    """Require auto, none, transverse_mercator, or a CRS that pyproj accepts."""
+    return text if text in PROJECTION_KEYWORDS else _crs_text(text)
+
+
+CrsText = Annotated[str, AfterValidator(_crs_text)]
+"""A coordinate reference system: 'EPSG:4326', a PROJ string or WKT."""
+Projection = Annotated[
+    str,
+    AfterValidator(_projection_text),
+    Field(
+        description="auto: an equal-area projection centred on the scene's lon/lat data "
+        "(Lambert azimuthal equal-area; Equal Earth when the data reach beyond 90° from their "
+        "centre), shared by the scene's layers, and coordinates left as they are where they "
+        "have no CRS; an EPSG code or PROJ string: that projected CRS (metres); none: "
+        "coordinates are world units as they stand; transverse_mercator: the former spherical "
+        "transverse Mercator around this layer's bounding box (kept for existing pipelines)."
+    ),
+]
+"""How a layer's coordinates become world units."""
+
 
 def _ordered(interval: Interval | None, what: str) -> None:
     """Reject an interval whose ends are not increasing."""
@@ -262,8 +299,13 @@ class CsvPoints(Strict):
 
     type: Literal["csv"] = "csv"
     path: InputFile = Field(description="CSV file (UTF-8, header row), relative to the pipeline.")
-    x: str = Field("x", description="Column of the x coordinates, world units.")
-    y: str = Field("y", description="Column of the y coordinates, world units.")
+    x: str = Field("x", description="Column of the x coordinates (or longitudes).")
+    y: str = Field("y", description="Column of the y coordinates (or latitudes).")
+    crs: CrsText | None = Field(
+        None,
+        description="CRS of x and y; default: EPSG:4326 (lon/lat degrees) when the columns "
+        "are named lon/lng/long/longitude and lat/latitude (any case), else world units.",
+    )
 
 
 class InlinePoints(Strict):
@@ -274,6 +316,9 @@ class InlinePoints(Strict):
     y: list[float] = Field(min_length=1, description="y coordinates, world units.")
     fields: dict[str, list[float | str | None]] = Field(
         default_factory=dict, description="Data fields by name, one value per point (null: none)."
+    )
+    crs: CrsText | None = Field(
+        None, description="CRS of x and y (EPSG:4326: lon/lat degrees); default: world units."
     )
 
     @model_validator(mode="after")
@@ -288,16 +333,32 @@ PointSource = Annotated[CsvPoints | InlinePoints, Field(discriminator="type")]
 """Where a Voronoi map's points come from."""
 
 
+class VectorFile(Strict):
+    """Polygons from a vector file: GeoJSON, TopoJSON, Shapefile, GeoPackage, FlatGeobuf, or
+    any format GDAL reads (through geopandas and pyogrio)."""
+
+    path: InputFile = Field(description="Vector file, relative to the pipeline file's folder.")
+    layer: str | None = Field(
+        None,
+        description="Layer of a multi-layer file (GeoPackage, TopoJSON object); "
+        "default: its only layer.",
+    )
+
+
 class VoronoiLayer(Strict):
-    """Voronoi cells of points, clipped to a boundary, each cell a prism."""
+    """Voronoi cells of points, clipped to a boundary, each cell a prism.
+
+    Points in lon/lat (see the points' crs) are projected first, so cells are cut by distances
+    on the ground, not in degrees."""
 
     type: Literal["voronoi"] = "voronoi"
-    points: PointSource = Field(description="The points (world units) and their fields.")
-    boundary: list[Point2] | None = Field(
+    points: PointSource = Field(description="The points and their fields.")
+    projection: Projection = "auto"
+    boundary: Annotated[list[Point2], Field(min_length=3)] | VectorFile | None = Field(
         None,
-        min_length=3,
-        description="Clip polygon [[x, y], ...], world units; default: the points' bounding box "
-        "grown by margin. Repaired with shapely's make_valid if it is invalid.",
+        description="Clip region: a polygon [[x, y], ...] in the points' coordinates, or the "
+        "union of a vector file's polygons (holes and islands kept, in its own CRS); default: "
+        "the points' bounding box grown by margin. Repaired with make_valid if invalid.",
     )
     margin: PositiveSize = Field(
         0.05,
@@ -309,11 +370,20 @@ class VoronoiLayer(Strict):
     height: HeightSpec = Field(1.0, description="Cell height: world units, or a mapping.")
     color: ColorSpec = Field((0.25, 0.5, 0.75), description="Cell colour: sRGB, or a mapping.")
 
+    @model_validator(mode="after")
+    def _projection(self) -> VoronoiLayer:
+        if self.projection == "transverse_mercator":
+            raise ValueError("transverse_mercator is kept for extrude layers only; use auto")
+        return self
 
-class CsvJoin(Strict):
-    """Fields joined to GeoJSON features from a CSV file on a key."""
 
-    path: InputFile = Field(description="CSV file (UTF-8, header row), relative to the pipeline.")
+class TableJoin(Strict):
+    """Fields joined to features from a table on a key."""
+
+    path: InputFile = Field(
+        description="Table relative to the pipeline: CSV (UTF-8, header row), TSV (.tsv, "
+        ".tab) or Parquet (.parquet, .pq)."
+    )
     column: str = Field(description="Key column of the CSV.")
     property: str | None = Field(
         None, description="Feature property matched against the key; default: same as column."
@@ -321,22 +391,25 @@ class CsvJoin(Strict):
 
 
 class ExtrudeLayer(Strict):
-    """GeoJSON polygons and multipolygons (holes kept) extruded to prisms.
+    """Polygons and multipolygons (holes kept) of a vector file extruded to prisms.
 
-    Longitude/latitude are projected with a spherical transverse Mercator centred on the data's
-    bounding box (R = 6 371 008.8 m; scale exact on the central meridian), giving metres.
-    Invalid polygons (self-intersections, bad rings) are repaired with shapely's make_valid
-    and counted in a data note; features without a polygon are skipped and counted.
+    GeoJSON is lon/lat (RFC 7946); other formats carry their CRS (a file without one is taken
+    as lon/lat). Invalid polygons (self-intersections, bad rings) are repaired with shapely's
+    make_valid and counted in a data note; features without a polygon are skipped and counted.
     """
 
     type: Literal["extrude"] = "extrude"
-    path: InputFile = Field(description="GeoJSON file, relative to the pipeline file's folder.")
-    projection: Literal["transverse_mercator", "none"] = Field(
-        "transverse_mercator",
-        description="transverse_mercator: lon/lat degrees -> metres around the data's centre; "
-        "none: coordinates are already world units (e.g. UTM metres).",
+    path: InputFile = Field(
+        description="Vector file (GeoJSON, TopoJSON, Shapefile, GeoPackage, FlatGeobuf, or any "
+        "format GDAL reads), relative to the pipeline file's folder."
     )
-    join: CsvJoin | None = Field(None, description="More fields from a CSV, joined on a key.")
+    layer: str | None = Field(
+        None,
+        description="Layer of a multi-layer file (GeoPackage, TopoJSON object); "
+        "default: its only layer.",
+    )
+    projection: Projection = "auto"
+    join: TableJoin | None = Field(None, description="More fields from a table, joined on a key.")
     base: float = Field(0.0, description="Elevation of the prisms' bottoms, world units.")
     height: HeightSpec = Field(1.0, description="Prism height: world units, or a mapping.")
     color: ColorSpec = Field((0.25, 0.5, 0.75), description="Prism colour: sRGB, or a mapping.")

@@ -2,33 +2,56 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
+from typing import Any
 
 from mfpipe.schemas import BoxesLayer, MeshLayer
 from mfpipe.schemas.layers import ExtrudeLayer, GeneratedLayer, TreemapLayer, VoronoiLayer
 from mfpipe.sources.boxes import boxes_layer
-from mfpipe.sources.extrude import extrude_layer
+from mfpipe.sources.extrude import extrusion_triangles, read_extrusion
 from mfpipe.sources.generated import generated_layer
 from mfpipe.sources.mesh import mesh_layer
 from mfpipe.sources.notes import DataWarning
+from mfpipe.sources.projection import scene_crs
 from mfpipe.sources.treemap import treemap_layer
 from mfpipe.sources.triangles import Triangles
-from mfpipe.sources.voronoi import voronoi_layer
+from mfpipe.sources.voronoi import read_scatter, scatter_triangles
 
 BUILDERS: dict[type, Callable[..., Triangles]] = {
     BoxesLayer: boxes_layer,
     MeshLayer: mesh_layer,
     TreemapLayer: treemap_layer,
-    VoronoiLayer: voronoi_layer,
-    ExtrudeLayer: extrude_layer,
     GeneratedLayer: generated_layer,
 }
 """Layer model -> builder; a new layer type registers its builder here."""
+GEO_BUILDERS: dict[type, tuple[Callable[..., Any], Callable[..., Triangles]]] = {
+    ExtrudeLayer: (read_extrusion, extrusion_triangles),
+    VoronoiLayer: (read_scatter, scatter_triangles),
+}
+"""Layer model -> (reader, builder) for layers with coordinates: the reader's result has a
+`request` for the scene's shared projection, the builder takes it and that CRS."""
+
+
+def build_layers(layers: Sequence[object]) -> list[Triangles]:
+    """Triangles of a scene's layers (float64 world coordinates, linear colours); the layers
+    with coordinates share one projection (see mfpipe.sources.projection)."""
+    read = {
+        k: GEO_BUILDERS[type(layer)][0](layer)
+        for k, layer in enumerate(layers)
+        if type(layer) in GEO_BUILDERS
+    }
+    target = scene_crs([located.request for located in read.values()])
+    return [
+        GEO_BUILDERS[type(layer)][1](layer, read[k], target)
+        if k in read
+        else BUILDERS[type(layer)](layer)
+        for k, layer in enumerate(layers)
+    ]
 
 
 def build_layer(layer: object) -> Triangles:
-    """Triangles of one scene layer (float64 world coordinates, linear colours)."""
-    return BUILDERS[type(layer)](layer)
+    """Triangles of one layer, as the only layer of its scene."""
+    return build_layers([layer])[0]
 
 
-__all__ = ["BUILDERS", "DataWarning", "Triangles", "build_layer"]
+__all__ = ["BUILDERS", "GEO_BUILDERS", "DataWarning", "Triangles", "build_layer", "build_layers"]

@@ -1,117 +1,43 @@
-"""Extrude layers: GeoJSON (multi)polygons, projected to metres, joined to CSV fields, as prisms."""
+"""Extrude layers: vector-file (multi)polygons, projected to metres, joined to table fields, as
+prisms."""
 
 from __future__ import annotations
 
-import json
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import shapely
-from shapely.errors import GEOSException
-from shapely.geometry import shape
+from pyproj import CRS
 
 from mfpipe.errors import SceneError, about_field
-from mfpipe.schemas.layers import CsvJoin, ExtrudeLayer
+from mfpipe.schemas.layers import ExtrudeLayer, TableJoin
 from mfpipe.sources.geo import transverse_mercator
 from mfpipe.sources.mapping import colors, heights
 from mfpipe.sources.notes import note
 from mfpipe.sources.prisms import prism_triangles
-from mfpipe.sources.tabular import from_records, read_csv
+from mfpipe.sources.projection import LONLAT, Request, project, to_lonlat
+from mfpipe.sources.tabular import from_records, read_table
 from mfpipe.sources.triangles import Triangles
-
-POLYGONAL = ("Polygon", "MultiPolygon")
-
-
-def _features(path: Path) -> list[dict]:
-    """The features of a FeatureCollection, a single Feature, or a bare geometry."""
-    try:
-        data = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError, RecursionError) as exc:
-        raise SceneError(f"{path}: cannot be read as GeoJSON ({exc})", ("path",)) from exc
-    kind = data.get("type") if isinstance(data, dict) else None
-    if kind == "FeatureCollection" and isinstance(data.get("features"), list):
-        return data["features"]
-    if kind == "Feature":
-        return [data]
-    if kind in (*POLYGONAL, "GeometryCollection"):
-        return [{"type": "Feature", "geometry": data, "properties": {}}]
-    raise SceneError(
-        f"{path}: not GeoJSON (expected a FeatureCollection, Feature or geometry)", ("path",)
-    )
+from mfpipe.sources.vector import Polygons, read_polygons
 
 
-def _collection(collection: shapely.GeometryCollection) -> tuple[shapely.Geometry, bool]:
-    """A GeometryCollection's polygonal members as one (multi)polygon, and whether any member
-    was invalid. Invalid members (bow-ties, ...) are repaired with make_valid first, as
-    union_all of an invalid polygon fails with a GEOS TopologyException."""
-    members = np.array([g for g in collection.geoms if g.geom_type in POLYGONAL], dtype=object)
-    invalid = ~shapely.is_valid(members) if len(members) else np.zeros(0, bool)
-    if invalid.any():
-        fixed = shapely.make_valid(members[invalid], method="structure", keep_collapsed=False)
-        parts = shapely.get_parts(fixed)
-        members = np.concatenate(
-            [members[~invalid], parts[np.isin(shapely.get_type_id(parts), [3, 6])]]
-        )
-    return shapely.union_all(members), bool(invalid.any())
+@dataclass(frozen=True)
+class Extrusion:
+    """An extrude layer's features as read, before projection."""
+
+    polygons: Polygons
+    request: Request
+    """What the layer asks of the scene's projection."""
 
 
-def _polygons(path: Path, features: list[dict]) -> tuple[list, list[dict], list[int]]:
-    """Shapely polygons, property records and 1-based numbers of the features with an area.
-
-    A feature whose properties are neither an object nor null (RFC 7946, 3.2) is a SceneError;
-    a GeometryCollection counts by its polygonal members, invalid ones repaired (noted)."""
-    geometries, records, numbers, skipped, repaired = [], [], [], 0, 0
-    for number, feature in enumerate(features, start=1):
-        geometry = feature.get("geometry") if isinstance(feature, dict) else None
-        try:
-            polygon = shape(geometry)
-        except Exception:  # shapely raises many kinds for malformed coordinates
-            polygon = None
-        if polygon is not None and polygon.geom_type == "GeometryCollection":
-            try:
-                polygon, invalid = _collection(polygon)
-            except GEOSException:  # beyond make_valid's repair: not drawn
-                polygon, invalid = None, False
-            repaired += invalid
-        if polygon is None or polygon.geom_type not in POLYGONAL or polygon.is_empty:
-            skipped += 1
-            continue
-        properties = feature.get("properties")
-        if properties is not None and not isinstance(properties, dict):
-            raise SceneError(
-                f"{path}: feature {number} has properties of type {type(properties).__name__} "
-                f"({json.dumps(properties)[:40]}); GeoJSON properties are an object or null",
-                ("path",),
-            )
-        geometries.append(polygon)
-        record = dict(properties or {})
-        if "id" in feature:  # GeoJSON's feature id is a field too, unless a property has the name
-            record.setdefault("id", feature["id"])
-        records.append(record)
-        numbers.append(number)
-    if repaired:
-        note(
-            f"{path}: repaired the invalid polygons of {repaired} geometry collections with "
-            "shapely.make_valid before joining their members"
-        )
-    if skipped:
-        note(f"{path}: skipped {skipped} features without a readable polygon")
-    if not geometries:
-        raise SceneError(f"{path}: no feature has a polygon or multipolygon", ("path",))
-    return geometries, records, numbers
+def _source_crs(polygons: Polygons) -> CRS:
+    """The features' CRS: the file's, or lon/lat where it names none."""
+    return polygons.crs if polygons.crs is not None else LONLAT
 
 
-def _project(path: Path, geometries: np.ndarray, projection: str) -> np.ndarray:
-    """The geometries in metres (or untouched for projection none); coordinates must be finite.
-
-    Positions [x, y, z] (RFC 7946 allows an elevation) are used as [x, y]: z is dropped, for
-    either projection (a prism's elevations are its layer's base and height)."""
-    geometries = shapely.force_2d(geometries)
-    coords = shapely.get_coordinates(geometries)
-    if not np.isfinite(coords).all():
-        raise SceneError(f"{path}: coordinates contain NaN or infinity", ("path",))
-    if projection == "none":
-        return geometries
+def _degrees(path: Path, coords: np.ndarray) -> None:
+    """Require longitude/latitude degrees (|x| <= 180, |y| <= 90)."""
     if (np.abs(coords[:, 0]) > 180.0).any() or (np.abs(coords[:, 1]) > 90.0).any():
         raise SceneError(
             f"{path}: coordinates are not longitude/latitude degrees (x spans "
@@ -119,8 +45,34 @@ def _project(path: Path, geometries: np.ndarray, projection: str) -> np.ndarray:
             "set projection: none",
             ("projection",),
         )
-    centre = (coords.min(axis=0) + coords.max(axis=0)) / 2
-    return shapely.transform(geometries, lambda xy: transverse_mercator(xy, centre))
+
+
+def _project(layer: ExtrudeLayer, polygons: Polygons, target: CRS | None) -> np.ndarray:
+    """The geometries in metres (or untouched for projection none); coordinates must be finite.
+
+    Positions [x, y, z] (RFC 7946 allows an elevation) are used as [x, y]: z is dropped, for
+    every projection (a prism's elevations are its layer's base and height)."""
+    path = layer.path
+    geometries = shapely.force_2d(polygons.geometries)
+    coords = shapely.get_coordinates(geometries)
+    if not np.isfinite(coords).all():
+        raise SceneError(f"{path}: coordinates contain NaN or infinity", ("path",))
+    if layer.projection == "none":
+        return geometries
+    source_crs = _source_crs(polygons)
+    if source_crs.is_geographic:
+        _degrees(path, coords)
+    if layer.projection == "transverse_mercator":
+        if not source_crs.is_geographic:
+            raise SceneError(
+                f"{path}: transverse_mercator takes lon/lat, this file is in "
+                f"{source_crs.to_string()}; use projection auto or none",
+                ("projection",),
+            )
+        centre = (coords.min(axis=0) + coords.max(axis=0)) / 2
+        return shapely.transform(geometries, lambda xy: transverse_mercator(xy, centre))
+    assert target is not None  # an auto or explicit layer always has a scene CRS
+    return project(geometries, source_crs, target, str(path))
 
 
 def _repaired(path: Path, geometries: np.ndarray, numbers: list[int]) -> np.ndarray:
@@ -144,10 +96,10 @@ def _repaired(path: Path, geometries: np.ndarray, numbers: list[int]) -> np.ndar
     return out
 
 
-def _join(join: CsvJoin, records: list[dict], source: str) -> list[dict]:
-    """Records with the CSV's columns added where the feature's key matches a row's."""
+def _join(join: TableJoin, records: list[dict], source: str) -> list[dict]:
+    """Records with the table's columns added where the feature's key matches a row's."""
     with about_field("join", "path"):
-        table = read_csv(join.path)
+        table = read_table(join.path)
     key = join.property or join.column
     with about_field("join", "column"):
         keys = [str(k).strip() for k in table.column(join.column)]
@@ -188,15 +140,24 @@ def _join(join: CsvJoin, records: list[dict], source: str) -> list[dict]:
     ]
 
 
-def extrude_layer(layer: ExtrudeLayer) -> Triangles:
-    """The triangles of an `extrude` layer: one prism per feature."""
+def read_extrusion(layer: ExtrudeLayer) -> Extrusion:
+    """An extrude layer's features, read from its file."""
+    polygons = read_polygons(layer.path, layer.layer)
+    crs = _source_crs(polygons)
+    lonlat = to_lonlat(polygons.geometries, crs) if layer.projection == "auto" else None
+    request = Request(layer.projection, lonlat)
+    return Extrusion(polygons, request)
+
+
+def extrusion_triangles(layer: ExtrudeLayer, extrusion: Extrusion, target: CRS | None) -> Triangles:
+    """The triangles of an `extrude` layer: one prism per feature, in the scene's CRS."""
     source = str(layer.path)
-    geometries, records, numbers = _polygons(layer.path, _features(layer.path))
-    projected = _project(layer.path, np.array(geometries), layer.projection)
-    geometries = _repaired(layer.path, projected, numbers)
+    polygons = extrusion.polygons
+    geometries = _repaired(layer.path, _project(layer, polygons, target), polygons.numbers)
+    records = polygons.records
     if layer.join is not None:
         records = _join(layer.join, records, source)
-    table = from_records(source, records, lambda i: f"feature {numbers[i]}")
+    table = from_records(source, records, lambda i: f"feature {polygons.numbers[i]}")
     with about_field("height", "field"):
         height = heights(layer.height, table)
     with about_field("color", "field"):

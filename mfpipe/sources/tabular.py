@@ -88,24 +88,25 @@ def from_records(source: str, records: list[dict], row_name: Callable[[int], str
     return Table(source, columns, len(records), row_name)
 
 
-def read_csv(path: Path) -> Table:
-    """A CSV file with a header row (UTF-8, comma-separated); cells stay text."""
+def read_csv(path: Path, delimiter: str = ",") -> Table:
+    """A CSV file with a header row (UTF-8, comma- or tab-separated); cells stay text."""
+    kind = "TSV" if delimiter == "\t" else "CSV"
     try:
         with path.open(newline="", encoding="utf-8-sig") as handle:
-            reader = csv.reader(handle)
+            reader = csv.reader(handle, delimiter=delimiter)
             rows, lines = [], []
             for row in reader:
                 if row:  # blank lines hold no record
                     rows.append(row)
                     lines.append(reader.line_num)
     except (OSError, UnicodeDecodeError, csv.Error) as exc:
-        raise SceneError(f"{path}: cannot be read as a UTF-8 CSV file ({exc})") from exc
+        raise SceneError(f"{path}: cannot be read as a UTF-8 {kind} file ({exc})") from exc
     if not rows:
-        raise SceneError(f"{path}: the CSV file is empty (a header row is needed)")
+        raise SceneError(f"{path}: the {kind} file is empty (a header row is needed)")
     header = [name.strip() for name in rows[0]]
     doubles = sorted({name for name in header if header.count(name) > 1})
     if doubles:
-        raise SceneError(f"{path}: the CSV header repeats {', '.join(map(repr, doubles))}")
+        raise SceneError(f"{path}: the {kind} header repeats {', '.join(map(repr, doubles))}")
     for i, row in enumerate(rows[1:]):
         if len(row) != len(header):
             raise SceneError(
@@ -114,3 +115,33 @@ def read_csv(path: Path) -> Table:
             )
     columns = {name: [row[k] for row in rows[1:]] for k, name in enumerate(header)}
     return Table(str(path), columns, len(rows) - 1, lambda i: f"row {i + 1} (line {lines[i + 1]})")
+
+
+TAB_SUFFIXES = (".tsv", ".tab")
+PARQUET_SUFFIXES = (".parquet", ".pq")
+
+
+def _parquet(path: Path) -> Table:
+    """A Parquet file through pandas (pyarrow); NaN and null cells are missing (None)."""
+    import pandas
+
+    try:
+        frame = pandas.read_parquet(path)
+    except (OSError, ValueError, ImportError) as exc:
+        reason = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        raise SceneError(f"{path}: cannot be read as a Parquet file ({reason})") from None
+    columns = {
+        str(name): [None if is_missing(v) or v is pandas.NA else v for v in frame[name].tolist()]
+        for name in frame.columns
+    }
+    return Table(str(path), columns, len(frame))
+
+
+def read_table(path: Path) -> Table:
+    """A table by its file's suffix: TSV (.tsv, .tab), Parquet (.parquet, .pq), else CSV."""
+    suffix = path.suffix.lower()
+    if suffix in TAB_SUFFIXES:
+        return read_csv(path, delimiter="\t")
+    if suffix in PARQUET_SUFFIXES:
+        return _parquet(path)
+    return read_csv(path)

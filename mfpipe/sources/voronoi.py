@@ -1,18 +1,28 @@
-"""Voronoi layers: points with fields -> clipped Voronoi cells (scipy / Qhull) -> prisms."""
+"""Voronoi layers: points with fields -> projected -> clipped Voronoi cells (scipy / Qhull) ->
+prisms."""
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 import shapely
+from pyproj import CRS
 from scipy.spatial import QhullError, Voronoi
 
 from mfpipe.errors import SceneError, about_field
-from mfpipe.schemas.layers import CsvPoints, PointSource, VoronoiLayer
+from mfpipe.schemas.layers import CsvPoints, PointSource, VectorFile, VoronoiLayer
 from mfpipe.sources.mapping import colors, heights
 from mfpipe.sources.notes import note
 from mfpipe.sources.prisms import prism_triangles
+from mfpipe.sources.projection import LONLAT, Request, project, to_lonlat
 from mfpipe.sources.tabular import Table, read_csv
 from mfpipe.sources.triangles import Triangles
+from mfpipe.sources.vector import read_polygons
+
+LONGITUDE_NAMES = frozenset({"lon", "lng", "long", "longitude"})
+LATITUDE_NAMES = frozenset({"lat", "latitude"})
+"""Column names (any case) that make CSV points lon/lat degrees unless their crs says else."""
 
 MAX_COORDINATE = 1e80
 """Largest |x| or |y| of a point. Qhull runs scaled, but the clipping (GEOS) squares
@@ -65,16 +75,66 @@ def _points(source: PointSource) -> tuple[np.ndarray, Table]:
     return xy, table
 
 
-def _boundary(layer: VoronoiLayer, xy: np.ndarray) -> shapely.Geometry:
-    """The clip region: the given polygon (repaired if invalid), or the grown bounding box."""
-    if layer.boundary is not None:
-        polygon = shapely.Polygon(layer.boundary)
-        if not polygon.is_valid:
-            polygon = shapely.make_valid(polygon, method="structure", keep_collapsed=False)
-            note("voronoi boundary: the polygon was invalid and was repaired with make_valid")
-        if polygon.area <= 0.0:
-            raise SceneError("voronoi boundary: the polygon has no area", ("boundary",))
-        return polygon
+def _points_crs(source: PointSource) -> CRS | None:
+    """The CRS of the points: their crs, lon/lat for lon/lat-named columns, else None."""
+    if source.crs is not None:
+        return CRS.from_user_input(source.crs)
+    if (
+        isinstance(source, CsvPoints)
+        and source.x.strip().lower() in LONGITUDE_NAMES
+        and source.y.strip().lower() in LATITUDE_NAMES
+    ):
+        return LONLAT
+    return None
+
+
+def _check_degrees(xy: np.ndarray, table: Table, source: PointSource) -> None:
+    """Require longitudes in [-180, 180] and latitudes in [-90, 90]."""
+    names = (source.x, source.y) if isinstance(source, CsvPoints) else ("x", "y")
+    for k, bound in enumerate((180.0, 90.0)):
+        beyond = np.flatnonzero(np.abs(xy[:, k]) > bound)
+        if len(beyond):
+            raise SceneError(
+                f"{table.source}: column {names[k]!r} of {table.row_name(int(beyond[0]))} is "
+                f"{xy[beyond[0], k]:g}, not a {('longitude', 'latitude')[k]} in degrees (the "
+                "points are lon/lat by their crs or column names; set points.crs otherwise)",
+                ("points", "x" if k == 0 else "y"),
+            )
+
+
+def _valid(polygon: shapely.Geometry, what: str) -> shapely.Geometry:
+    """The polygon, repaired with make_valid if invalid (noted); a SceneError without area."""
+    if not polygon.is_valid:
+        polygon = shapely.make_valid(polygon, method="structure", keep_collapsed=False)
+        note(f"voronoi boundary: {what} was invalid and was repaired with make_valid")
+    if polygon.area <= 0.0:
+        raise SceneError(f"voronoi boundary: {what} has no area", ("boundary",))
+    return polygon
+
+
+def _given_boundary(
+    layer: VoronoiLayer, points_crs: CRS | None
+) -> tuple[shapely.Geometry | None, CRS | None]:
+    """The boundary as given and its CRS: an inline polygon is in the points' coordinates, a
+    file's polygons (their union: islands and holes kept) in the file's CRS or lon/lat."""
+    if layer.boundary is None:
+        return None, points_crs
+    if isinstance(layer.boundary, VectorFile):
+        polygons = read_polygons(layer.boundary.path, layer.boundary.layer)
+        union = shapely.union_all(shapely.make_valid(polygons.geometries))
+        crs = polygons.crs if polygons.crs is not None else LONLAT
+        return _valid(union, f"the polygons of {layer.boundary.path}"), crs
+    return _valid(shapely.Polygon(layer.boundary), "the polygon"), points_crs
+
+
+def _boundary(
+    layer: VoronoiLayer, xy: np.ndarray, given: shapely.Geometry | None
+) -> shapely.Geometry:
+    """The clip region: the given one (in world units), or the grown bounding box."""
+    if given is not None:
+        if given.area <= 0.0:
+            raise SceneError("voronoi boundary: the projected boundary has no area", ("boundary",))
+        return given
     low, high = xy.min(axis=0), xy.max(axis=0)
     grow = layer.margin * max(float((high - low).max()), 1.0 if len(xy) == 1 else 0.0)
     return shapely.box(*(low - grow), *(high + grow))
@@ -119,10 +179,64 @@ def _cells(xy: np.ndarray, boundary: shapely.Geometry) -> np.ndarray:
     return shapely.polygons(rings)
 
 
-def voronoi_layer(layer: VoronoiLayer) -> Triangles:
-    """The triangles of a `voronoi` layer: a prism per point's cell inside the boundary."""
+@dataclass(frozen=True)
+class Scatter:
+    """A Voronoi layer's points and boundary as read, before projection."""
+
+    xy: np.ndarray
+    """(N, 2) float64 coordinates in crs."""
+    table: Table
+    crs: CRS | None
+    """The points' CRS; None: world units."""
+    boundary: shapely.Geometry | None
+    boundary_crs: CRS | None
+    request: Request
+    """What the layer asks of the scene's projection."""
+
+
+def read_scatter(layer: VoronoiLayer) -> Scatter:
+    """A Voronoi layer's points (lon/lat ones checked for range) and given boundary."""
     xy, table = _points(layer.points)
-    boundary = _boundary(layer, xy)
+    crs = _points_crs(layer.points)
+    if crs is not None and crs.is_geographic and layer.projection != "none":
+        _check_degrees(xy, table, layer.points)
+    boundary, boundary_crs = _given_boundary(layer, crs)
+    lonlat = None
+    if layer.projection == "auto" and crs is not None:
+        lonlat = to_lonlat(shapely.points(xy), crs)
+        if boundary is not None and boundary_crs is not None:
+            lonlat = np.vstack([lonlat, to_lonlat(np.array([boundary]), boundary_crs)])
+    return Scatter(xy, table, crs, boundary, boundary_crs, Request(layer.projection, lonlat))
+
+
+def _placed(
+    layer: VoronoiLayer, scatter: Scatter, target: CRS | None
+) -> tuple[np.ndarray, shapely.Geometry | None]:
+    """Points and boundary in world units: projected into the scene's CRS where the points
+    have a CRS (and the projection is not none), else as they stand."""
+    if layer.projection == "none" or (scatter.crs is None and layer.projection == "auto"):
+        return scatter.xy, scatter.boundary
+    if scatter.crs is None:
+        raise SceneError(
+            f"{scatter.table.source}: the points have no CRS to project from {layer.projection} "
+            "(set points.crs, e.g. EPSG:4326 for lon/lat, or projection: none)",
+            ("points", "crs"),
+        )
+    assert target is not None  # a projected layer always has a scene CRS
+    source = scatter.table.source
+    xy = shapely.get_coordinates(project(shapely.points(scatter.xy), scatter.crs, target, source))
+    if scatter.boundary is None:
+        return xy, None
+    assert scatter.boundary_crs is not None  # the points' crs, or a file's
+    boundary = project(np.array([scatter.boundary]), scatter.boundary_crs, target, source)[0]
+    return xy, shapely.make_valid(boundary)
+
+
+def scatter_triangles(layer: VoronoiLayer, scatter: Scatter, target: CRS | None) -> Triangles:
+    """The triangles of a `voronoi` layer: a prism per point's cell inside the boundary."""
+    xy, given = _placed(layer, scatter, target)
+    table = scatter.table
+    boundary = _boundary(layer, xy, given)
     cells = shapely.intersection(_cells(xy, boundary), boundary)
     if layer.gap > 0.0:
         cells = shapely.buffer(cells, -layer.gap / 2, join_style="mitre")
