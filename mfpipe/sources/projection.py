@@ -1,10 +1,11 @@
 """Map projections with pyproj: one CRS per scene (auto, an EPSG code, a PROJ string or none)
 and the transform of each layer's geometries from their source CRS into it.
 
-`auto` centres an equal-area projection on the data: the circular mean of the longitudes
-(antimeridian-aware: 179° and -179° average to 180°, not 0°) and the middle of the latitudes;
-Lambert azimuthal equal-area while every point lies within WORLD_REACH of that centre, Equal
-Earth (cut at its seam, the centre's antimeridian) beyond.
+`auto` centres Lambert azimuthal equal-area on the data: the circular mean of the longitudes
+(antimeridian-aware: 179° and -179° average to 180°, not 0°) and the middle of the latitudes,
+while every point lies within WORLD_REACH of that centre; beyond, world-scale data get Equal
+Earth centred on Greenwich, the meridian that world data sets are split for (their polygons end
+at ±180°), with any polygon drawn across ±180° cut there.
 """
 
 from __future__ import annotations
@@ -85,7 +86,7 @@ def auto_crs(lonlat: np.ndarray) -> CRS:
     """Lambert azimuthal equal-area centred on the data, or Equal Earth for world-scale data."""
     lon0, lat0 = centre(lonlat)
     if reach(lonlat, lon0, lat0) > WORLD_REACH:
-        return CRS.from_proj4(f"+proj=eqearth +lon_0={lon0:.6f} +datum=WGS84 +units=m +no_defs")
+        return CRS.from_proj4("+proj=eqearth +lon_0=0 +datum=WGS84 +units=m +no_defs")
     return CRS.from_proj4(
         f"+proj=laea +lat_0={lat0:.6f} +lon_0={lon0:.6f} +datum=WGS84 +units=m +no_defs"
     )
@@ -125,9 +126,20 @@ def scene_crs(requests: list[Request]) -> CRS | None:
     return auto_crs(lonlat[degrees]) if degrees.any() else None
 
 
+def _crosses_seam(geometry: shapely.Geometry, lon0: float) -> bool:
+    """Whether an edge of a ring steps over lon0 ± 180° (a longitude jump of more than 180°
+    relative to lon0), leaving out edges along a pole (|latitude| of 90°: a ring around the
+    pole, like Antarctica's, runs along the map's bottom or top edge there)."""
+    coords, ring = shapely.get_coordinates(shapely.get_rings(geometry), return_index=True)
+    relative = (coords[:, 0] - lon0 + 180.0) % 360.0 - 180.0
+    same_ring = ring[1:] == ring[:-1]
+    polar = (np.abs(coords[1:, 1]) >= 90.0) & (np.abs(coords[:-1, 1]) >= 90.0)
+    return bool((same_ring & ~polar & (np.abs(np.diff(relative)) > 180.0)).any())
+
+
 def _seam_cut(geometries: np.ndarray, lon0: float) -> np.ndarray:
-    """Lon/lat geometries with every part that crosses lon0 ± 180° cut there, so that no
-    polygon of an Equal Earth map centred on lon0 spans its seam: rings are unwrapped around
+    """Lon/lat geometries with every polygon that crosses lon0 ± 180° cut there, so that it
+    does not span the whole width of a map centred on lon0: its rings are unwrapped around
     lon0, and the pieces beyond ±180° of it are moved back by 360°. Cuts stay SEAM_GAP inside
     the seam, so rounding in PROJ cannot send a cut vertex to the map's other edge."""
 
@@ -138,21 +150,25 @@ def _seam_cut(geometries: np.ndarray, lon0: float) -> np.ndarray:
     edge = 180.0 - SEAM_GAP
     out = geometries.copy()
     for k, geometry in enumerate(geometries):
-        relative = shapely.transform(geometry, unwrap)
-        x0, _, x1, _ = relative.bounds
-        if x0 >= -180.0 and x1 <= 180.0:
+        if not _crosses_seam(geometry, lon0):
             continue
+        parts = [shapely.Polygon(*(shapely.transform(r, unwrap) for r in _rings(part)))
+                 for part in shapely.get_parts(geometry)]  # fmt: skip
+        relative = shapely.make_valid(shapely.MultiPolygon(parts))
         pieces = [
             shapely.affinity.translate(
-                shapely.clip_by_rect(
-                    relative, 360.0 * turn - edge, -90.0, 360.0 * turn + edge, 90.0
-                ),
+                shapely.clip_by_rect(relative, 360 * turn - edge, -90.0, 360 * turn + edge, 90.0),
                 lon0 - 360.0 * turn,
             )
             for turn in (-1, 0, 1)
         ]
         out[k] = shapely.union_all(pieces)
     return out
+
+
+def _rings(polygon: shapely.Polygon) -> tuple[shapely.LinearRing, list[shapely.LinearRing]]:
+    """A polygon's shell and holes, as Polygon(shell, holes) takes them."""
+    return polygon.exterior, list(polygon.interiors)
 
 
 def _check_distortion(crs: CRS, lonlat: np.ndarray, source: str) -> None:
