@@ -239,7 +239,7 @@ def geojson(draw: st.DrawFn) -> tuple[Any, int]:
 @settings(FUZZ, max_examples=500)
 @given(
     doc=geojson(),
-    projection=st.sampled_from(["transverse_mercator", "none"]),
+    projection=st.sampled_from(["auto", "transverse_mercator", "none", "EPSG:3857"]),
     mapped=st.booleans(),
 )
 def test_fuzzed_geojson_gives_a_scene_or_a_scene_error(

@@ -137,23 +137,35 @@ def _crosses_seam(geometry: shapely.Geometry, lon0: float) -> bool:
     return bool((same_ring & ~polar & (np.abs(np.diff(relative)) > 180.0)).any())
 
 
-def _seam_cut(geometries: np.ndarray, lon0: float) -> np.ndarray:
+def _unwrapped(polygon: shapely.Polygon, lon0: float) -> shapely.Polygon | None:
+    """The polygon with each ring's longitudes made continuous around lon0 (relative to it);
+    None if a ring does not close that way (it winds around a pole)."""
+    rings = []
+    for ring in (polygon.exterior, *polygon.interiors):
+        xy = np.asarray(ring.coords)
+        relative = np.unwrap((xy[:, 0] - lon0 + 180.0) % 360.0 - 180.0, period=360.0)
+        if abs(relative[-1] - relative[0]) > 180.0:  # off by a turn (rounding aside)
+            return None
+        relative[-1] = relative[0]
+        rings.append(np.column_stack([relative, xy[:, 1]]))
+    return shapely.Polygon(rings[0], rings[1:])
+
+
+def _seam_cut(geometries: np.ndarray, lon0: float, source: str) -> np.ndarray:
     """Lon/lat geometries with every polygon that crosses lon0 ± 180° cut there, so that it
     does not span the whole width of a map centred on lon0: its rings are unwrapped around
     lon0, and the pieces beyond ±180° of it are moved back by 360°. Cuts stay SEAM_GAP inside
-    the seam, so rounding in PROJ cannot send a cut vertex to the map's other edge."""
-
-    def unwrap(xy: np.ndarray) -> np.ndarray:
-        relative = (xy[:, 0] - lon0 + 180.0) % 360.0 - 180.0
-        return np.column_stack([np.unwrap(relative, period=360.0), xy[:, 1]])
-
+    the seam, so rounding in PROJ cannot send a cut vertex to the map's other edge. A polygon
+    winding around a pole across the seam (not along the pole) is drawn as given, noted."""
     edge = 180.0 - SEAM_GAP
-    out = geometries.copy()
+    out, winding = geometries.copy(), 0
     for k, geometry in enumerate(geometries):
         if not _crosses_seam(geometry, lon0):
             continue
-        parts = [shapely.Polygon(*(shapely.transform(r, unwrap) for r in _rings(part)))
-                 for part in shapely.get_parts(geometry)]  # fmt: skip
+        parts = [_unwrapped(part, lon0) for part in shapely.get_parts(geometry)]
+        if any(part is None for part in parts):
+            winding += 1
+            continue
         relative = shapely.make_valid(shapely.MultiPolygon(parts))
         pieces = [
             shapely.affinity.translate(
@@ -163,12 +175,13 @@ def _seam_cut(geometries: np.ndarray, lon0: float) -> np.ndarray:
             for turn in (-1, 0, 1)
         ]
         out[k] = shapely.union_all(pieces)
+    if winding:
+        note(
+            f"{source}: {winding} polygons wind around a pole across {lon0 + 180.0:g}°, the "
+            "seam of the map; they are drawn as given (close them along the pole: ..., "
+            "[180, -90], [-180, -90], ...)"
+        )
     return out
-
-
-def _rings(polygon: shapely.Polygon) -> tuple[shapely.LinearRing, list[shapely.LinearRing]]:
-    """A polygon's shell and holes, as Polygon(shell, holes) takes them."""
-    return polygon.exterior, list(polygon.interiors)
 
 
 def _check_distortion(crs: CRS, lonlat: np.ndarray, source: str) -> None:
@@ -211,7 +224,7 @@ def project(geometries: np.ndarray, source_crs: CRS, target: CRS, source: str) -
         and source_crs.is_geographic
     ):
         lon0 = next(p.value for p in operation.params if p.name == "Longitude of natural origin")
-        geometries = _seam_cut(geometries, float(lon0))
+        geometries = _seam_cut(geometries, float(lon0), source)
     transformer = Transformer.from_crs(source_crs, target, always_xy=True)
 
     def apply(xy: np.ndarray) -> np.ndarray:
