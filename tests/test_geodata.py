@@ -366,3 +366,15 @@ def test_errors_are_one_clear_line(tmp_path: Path) -> None:
     assert "pyproj does not accept the CRS 'EPSG:0'" in bad_crs
     table = one_line_error({"type": "extrude", "path": "table.csv"}, tmp_path)
     assert "has no geometry column (its fields: a, b)" in table
+
+
+def test_ring_winding_around_a_pole_across_the_seam_is_noted_and_kept() -> None:
+    """A ring round the North Pole at 80° N (not closed along the pole) cannot be cut at the
+    seam: it is projected as given and a note says so."""
+    crs = auto_crs(np.array([[-120.0, 40.0], [0.0, 50.0], [120.0, 30.0], [30.0, -30.0]]))
+    ring = shapely.Polygon([(0.0, 80.0), (120.0, 80.0), (-120.0, 80.0)])
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", DataWarning)
+        (kept,) = project(np.array([ring]), LONLAT, crs, "arctic")
+    assert "arctic: 1 polygons wind around a pole across 180°" in str(caught[0].message)
+    assert len(shapely.get_coordinates(kept)) == len(shapely.get_coordinates(ring))
