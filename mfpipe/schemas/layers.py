@@ -15,6 +15,7 @@ Point2 = tuple[float, float]
 Scale = Literal["linear", "sqrt", "log"]
 ContinuousColormap = Literal["viridis", "magma", "rdbu"]
 MISSING_GREY = (0.62, 0.62, 0.62)
+OTHER_GREY = (0.33, 0.33, 0.33)
 
 
 def _existing_folder(path: Path) -> Path:
@@ -175,8 +176,9 @@ class HeightMapping(Strict):
 class ColorMapping(Strict):
     """Colour from a data field: a continuous colormap for numbers, or one colour per category.
 
-    `categorical` colours the most frequent category first; categories beyond its 9 colours,
-    missing values and values outside the scale get missing_color, each counted in a data note.
+    `categorical` colours the most frequent category first from its palette; categories the
+    palette has no colour for get other_color, missing values and values outside the scale
+    missing_color, each counted in a data note.
     """
 
     field: str = Field(description="Name of the data field (numeric, or any for categorical).")
@@ -197,11 +199,32 @@ class ColorMapping(Strict):
     missing_color: Colour = Field(
         MISSING_GREY, description="sRGB colour of missing values (a neutral grey)."
     )
+    palette: str | dict[str, Colour] | None = Field(
+        None,
+        description="categorical only: a matplotlib colormap name (a listed one of fewer than "
+        "256 colours, like tab10, tab20 or Set3, gives its colours in order; a continuous one, "
+        "like viridis or turbo, is sampled at one distinct colour per category), or a map "
+        "category -> sRGB colour; default: Tableau 10 without its grey (9 colours).",
+    )
+    other_color: Colour = Field(
+        OTHER_GREY,
+        description="categorical only: sRGB colour of the categories the palette has no colour "
+        "for (beyond its length, or not in its map); a dark grey, apart from missing_color.",
+    )
 
     @model_validator(mode="after")
     def _valid(self) -> ColorMapping:
         _ordered(self.range, "range")
         _fits_scale(self.range, self.scale)
+        if self.palette is not None and self.colormap != "categorical":
+            raise ValueError("palette is for colormap: categorical")
+        if isinstance(self.palette, str):
+            import matplotlib
+
+            if self.palette not in matplotlib.colormaps:
+                raise ValueError(
+                    f"no matplotlib colormap {self.palette!r} (e.g. tab10, tab20, Set3, viridis)"
+                )
         return self
 
 

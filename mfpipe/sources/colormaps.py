@@ -56,3 +56,21 @@ def sample(name: str, t: np.ndarray) -> np.ndarray:
     low = np.minimum(position.astype(np.int64), len(table) - 2)
     frac = (position - low)[..., None]
     return table[low] * (1.0 - frac) + table[low + 1] * frac
+
+
+LISTED_LIMIT = 256
+"""A matplotlib ListedColormap of fewer colours is a palette (tab10, Set3, ...); the others
+(viridis has 256 entries) are continuous and sampled per category."""
+
+
+def palette(name: str, count: int) -> np.ndarray:
+    """(K, 3) sRGB colours of a matplotlib colormap for count categories: a listed palette's
+    own colours in order (K = its length), or a continuous map at count evenly spaced points
+    (K = count, each category a distinct colour)."""
+    import matplotlib
+    from matplotlib.colors import ListedColormap
+
+    cmap = matplotlib.colormaps[name]
+    if isinstance(cmap, ListedColormap) and cmap.N < LISTED_LIMIT:
+        return np.asarray(cmap.colors, np.float64)[:, :3]
+    return np.asarray(cmap(np.linspace(0.0, 1.0, max(count, 1))), np.float64)[:, :3]

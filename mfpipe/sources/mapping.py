@@ -12,7 +12,7 @@ from collections import Counter
 import numpy as np
 
 from mfpipe.schemas.layers import ColorMapping, ColorSpec, HeightMapping, HeightSpec
-from mfpipe.sources.colormaps import CATEGORICAL, sample
+from mfpipe.sources.colormaps import CATEGORICAL, palette, sample
 from mfpipe.sources.notes import note
 from mfpipe.sources.tabular import Table
 from mfpipe.srgb import srgb_to_linear
@@ -69,25 +69,36 @@ def heights(spec: HeightSpec, table: Table) -> np.ndarray:
     return np.where(np.isnan(t), low, low + np.nan_to_num(t) * (high - low))
 
 
+def _palette(spec: ColorMapping, ranked: list[str]) -> dict[str, np.ndarray]:
+    """Category -> sRGB colour, for the categories the palette has a colour for."""
+    if isinstance(spec.palette, dict):
+        return {label: np.asarray(spec.palette[label]) for label in ranked if label in spec.palette}
+    table = CATEGORICAL if spec.palette is None else palette(spec.palette, len(ranked))
+    table = table[::-1] if spec.reverse else table
+    return dict(zip(ranked, table, strict=False))
+
+
 def _categories(table: Table, spec: ColorMapping) -> np.ndarray:
-    """(N, 3) sRGB: one palette colour per category (most frequent first), NaN where none."""
+    """(N, 3) sRGB: one palette colour per category (most frequent first), other_color for
+    the categories it has none for, NaN where the value is missing."""
     labels = table.texts(spec.field)
     counts = Counter(label for label in labels if label is not None)
     ranked = sorted(counts, key=lambda label: (-counts[label], label))
-    palette = CATEGORICAL[::-1] if spec.reverse else CATEGORICAL
-    slot = {label: k for k, label in enumerate(ranked[: len(palette)])}
-    index = np.array([slot.get(label, -1) if label is not None else -1 for label in labels])
+    colours = _palette(spec, ranked)
+    other = np.asarray(spec.other_color, np.float64)
+    missing = np.full(3, np.nan)
+    srgb = np.array([missing if label is None else colours.get(label, other) for label in labels])
     if None in labels:
         note(
             f"{table.source}: {labels.count(None)} of {len(labels)} values of "
             f"{spec.field!r} are missing; they are drawn in the missing colour"
         )
-    if len(ranked) > len(palette):
+    if len(colours) < len(ranked):
         note(
-            f"{table.source}: {spec.field!r} has {len(ranked)} categories, the palette "
-            f"{len(palette)}; the {len(ranked) - len(palette)} rarest take the missing colour"
+            f"{table.source}: {spec.field!r} has {len(ranked)} categories, the palette colours "
+            f"{len(colours)}; the other {len(ranked) - len(colours)} take the other colour"
         )
-    return np.where(index[:, None] >= 0, palette[np.maximum(index, 0)], np.nan)
+    return srgb.reshape(len(labels), 3)
 
 
 def colors(spec: ColorSpec, table: Table) -> np.ndarray:
