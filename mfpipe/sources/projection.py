@@ -16,7 +16,6 @@ import numpy as np
 import shapely
 import shapely.affinity
 from pyproj import CRS, Proj, Transformer
-from pyproj.exceptions import CRSError
 
 from mfpipe.errors import SceneError
 from mfpipe.schemas.layers import PROJECTION_KEYWORDS as KEYWORDS
@@ -35,15 +34,6 @@ SEAM_GAP = 1e-7
 """Degrees (about 1 cm) between a seam cut and Equal Earth's seam."""
 SAMPLES = 4096
 """At most this many of the data's coordinates are checked for distortion."""
-
-
-def parse_crs(text: str) -> CRS:
-    """A CRS from an EPSG code or a PROJ string; ValueError in one line if pyproj rejects it."""
-    try:
-        return CRS.from_user_input(text)
-    except CRSError as exc:
-        reason = str(exc).strip().splitlines()[0]
-        raise ValueError(f"pyproj does not accept the CRS {text!r}: {reason}") from None
 
 
 @dataclass(frozen=True)
@@ -104,10 +94,13 @@ def _distinct(crss: list[tuple[str, CRS]]) -> list[str]:
 def scene_crs(requests: list[Request]) -> CRS | None:
     """The one CRS that the scene's auto and explicit layers share (None if no layer needs one).
 
-    An explicit CRS (at most one distinct one per scene) is taken by the auto layers too;
+    An explicit CRS (at most one distinct one per scene; the schema has checked that pyproj
+    takes it) is taken by the auto layers too;
     otherwise auto is computed from the lon/lat coordinates of all auto layers together."""
     explicit = [
-        (r.projection, parse_crs(r.projection)) for r in requests if r.projection not in KEYWORDS
+        (r.projection, CRS.from_user_input(r.projection))
+        for r in requests
+        if r.projection not in KEYWORDS
     ]
     distinct = _distinct(explicit)
     if len(distinct) > 1:
@@ -159,7 +152,9 @@ def _seam_cut(geometries: np.ndarray, lon0: float, source: str) -> np.ndarray:
     winding around a pole across the seam (not along the pole) is drawn as given, noted."""
     edge = 180.0 - SEAM_GAP
     out, winding = geometries.copy(), 0
-    for k, geometry in enumerate(geometries):
+    polygonal = np.isin(shapely.get_type_id(geometries), [3, 6])  # Polygon, MultiPolygon
+    for k in np.flatnonzero(polygonal):
+        geometry = geometries[k]
         if not _crosses_seam(geometry, lon0):
             continue
         parts = [_unwrapped(part, lon0) for part in shapely.get_parts(geometry)]
