@@ -378,3 +378,17 @@ def test_ring_winding_around_a_pole_across_the_seam_is_noted_and_kept() -> None:
         (kept,) = project(np.array([ring]), LONLAT, crs, "arctic")
     assert "arctic: 1 polygons wind around a pole across 180°" in str(caught[0].message)
     assert len(shapely.get_coordinates(kept)) == len(shapely.get_coordinates(ring))
+
+
+def test_voronoi_points_from_parquet_match_the_csv(tmp_path: Path) -> None:
+    """Points read from Parquet (numbers stay numbers) give the CSV's cells."""
+    table = pandas.DataFrame({"lon": [10.0, 12.0, 11.0], "lat": [50.0, 50.5, 51.0], "v": [1, 2, 3]})
+    table.to_csv(tmp_path / "p.csv", index=False)
+    table.to_parquet(tmp_path / "p.parquet")
+    cells = [
+        quiet([{"type": "voronoi", "height": {"field": "v"},
+                "points": {"type": "csv", "path": f"p.{s}", "x": "lon", "y": "lat"}}], tmp_path)[0]
+        for s in ("csv", "parquet")
+    ]  # fmt: skip
+    assert np.array_equal(cells[0].positions, cells[1].positions)
+    assert extent(cells[0])[0] > 1e5  # lon/lat by the column names: metres

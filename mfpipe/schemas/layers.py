@@ -318,10 +318,13 @@ class TreemapLayer(Strict):
 
 
 class CsvPoints(Strict):
-    """Points and their fields from a CSV file, one point per row."""
+    """Points and their fields from a table file, one point per row."""
 
     type: Literal["csv"] = "csv"
-    path: InputFile = Field(description="CSV file (UTF-8, header row), relative to the pipeline.")
+    path: InputFile = Field(
+        description="Table relative to the pipeline: CSV (UTF-8, header row), TSV (.tsv, "
+        ".tab) or Parquet (.parquet, .pq)."
+    )
     x: str = Field("x", description="Column of the x coordinates (or longitudes).")
     y: str = Field("y", description="Column of the y coordinates (or latitudes).")
     crs: CrsText | None = Field(

@@ -16,7 +16,7 @@ from mfpipe.sources.mapping import colors, heights
 from mfpipe.sources.notes import note
 from mfpipe.sources.prisms import prism_triangles
 from mfpipe.sources.projection import LONLAT, Request, project, to_lonlat
-from mfpipe.sources.tabular import Table, read_csv
+from mfpipe.sources.tabular import Table, read_table
 from mfpipe.sources.triangles import Triangles
 from mfpipe.sources.vector import read_polygons
 
@@ -35,7 +35,7 @@ def _points(source: PointSource) -> tuple[np.ndarray, Table]:
     """(N, 2) float64 points and their table; missing or repeated points are errors."""
     if isinstance(source, CsvPoints):
         with about_field("points", "path"):
-            table = read_csv(source.path)
+            table = read_table(source.path)
         with about_field("points", "x"):
             xs = table.numbers(source.x)
         with about_field("points", "y"):
