@@ -18,6 +18,7 @@ from collections.abc import Iterable
 
 import numpy as np
 
+from mfpipe import effects
 from mfpipe.agreement import AgreementCheck, AgreementReport
 from mfpipe.backends import Backend, create
 from mfpipe.contract import Plan, PreparedScene
@@ -47,6 +48,36 @@ def with_overrides(
         data["output"]["size"] = list(size)
         given.append(f"size={size[0]}x{size[1]}")
     return validate(data, f"override ({', '.join(given)})")
+
+
+RESTART = frozenset({"frames"})
+"""Derived changes after which every pass re-runs (the frame count and the kernels built for it)."""
+
+SCENE_FIELDS = ("ground", "background", "layers")
+"""The scene's fields that make its geometry: a change re-prepares the scene."""
+
+
+def changes(old: Pipeline, new: Pipeline) -> set[str]:
+    """What differs between two pipelines, named as CHANGES names it, plus "scene" (geometry),
+    "size" (output size) and "frames" (frames or convergence); output path, backends and
+    agreement tolerances change no pixel and are not named."""
+    found = set()
+    if old.scene.camera != new.scene.camera:
+        found.add("camera")
+    if old.scene.light != new.scene.light:
+        found.add("light")
+    if any(getattr(old.scene, f) != getattr(new.scene, f) for f in SCENE_FIELDS):
+        found.add("scene")
+    for rule in effects.RULES:
+        if old.effect(rule.type) != new.effect(rule.type):
+            found.add(rule.type)
+    if old.accumulation != new.accumulation:
+        found.add("accumulation")
+    if old.output.size != new.output.size:
+        found.add("size")
+    if old.frames != new.frames or old.convergence != new.convergence:
+        found.add("frames")
+    return found
 
 
 def _structure(plan: Plan) -> tuple:
@@ -185,40 +216,59 @@ class Renderer:
         """Read back a buffer (float32, top row first); the multi-frame so far by default."""
         return self.backend.read(what)  # type: ignore[arg-type]
 
+    def update(self, pipeline: Pipeline | dict | str) -> frozenset[str]:
+        """Take a changed pipeline and restart at frame 0, re-running only what the change needs.
+
+        The change set is derived by comparing the current and the new pipeline (see changes());
+        returns it. Same as invalidate((), pipeline).
+        """
+        return self.invalidate((), pipeline)
+
     def invalidate(
-        self, what: Iterable[str], pipeline: Pipeline | dict | str | None = None
-    ) -> None:
+        self, what: Iterable[str] = (), pipeline: Pipeline | dict | str | None = None
+    ) -> frozenset[str]:
         """Restart at frame 0 after a change; only the affected passes re-run in the new frame 0.
 
-        what names the changes ("camera", "light", "scene", an effect type, "accumulation");
         pipeline, when given, is the changed pipeline (the frames and size given to the
-        constructor still override it). A change of scene data, of the pass list,
-        size or format re-opens the backend; anything else only updates the plan's uniforms.
+        constructor still override it); what changed is derived by comparing it with the current
+        one. what is a hint naming changes ("camera", "light", "scene", an effect type,
+        "accumulation") that the pipeline cannot show, such as a data file edited on disk: it
+        is checked for unknown names and added to the derived set, never trusted to replace it.
+        A change of scene data, of the pass list, size or format re-opens the backend; anything
+        else only updates the plan's uniforms. Returns the change set acted on.
         """
-        what = set(what)
-        if pipeline is not None:
-            self.pipeline = with_overrides(load(pipeline), *self.overrides)
-        unknown = what - set(CHANGES) - {"scene"}
+        hint = set(what)
+        unknown = hint - set(CHANGES) - {"scene"}
         if unknown:
             raise ValueError(
                 f"unknown change(s) {sorted(unknown)}; known: scene, " + ", ".join(CHANGES)
             )
+        derived: set[str] = set()
+        if pipeline is not None:
+            new = with_overrides(load(pipeline), *self.overrides)
+            derived = changes(self.pipeline, new)
+            self.pipeline = new
+        acted = frozenset(hint | derived)
         old = self.plan
-        if "scene" in what:
+        if "scene" in acted:
             self.scene = prepare_scene(self.pipeline.scene)
         self.plan = make_plan(self.pipeline, self.scene)
         self._reset()
         self.stop_rule = self._stop_rule()
         if self._check is not None:
-            self._check.restart(what, self.pipeline)
-        if "scene" in what or _structure(self.plan) != _structure(old):
+            self._check.restart(hint, self.pipeline)
+        if "scene" in acted or _structure(self.plan) != _structure(old):
             self.backend.close()
             self._open()
             self._pending = None
-            return
+            return acted
         self.backend.update(self.plan)
-        touched = {p for change in what for p in CHANGES[change]}
+        if RESTART & acted:
+            touched = {p.name for p in self.plan.passes}
+        else:
+            touched = {p for change in acted & set(CHANGES) for p in CHANGES[change]}
         self._pending = self.plan.rerun(touched, old.varying | self.plan.varying)
+        return acted
 
     def close(self) -> None:
         """Release the backend's resources (and the agreement check's second backend)."""
