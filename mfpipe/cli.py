@@ -1,4 +1,4 @@
-"""The `mfpipe` command line: validate, schema, plan, backends, render, compare, accuracy."""
+"""The `mfpipe` command line: validate, schema, plan, backends, render, view, compare, accuracy."""
 
 from __future__ import annotations
 
@@ -165,6 +165,22 @@ def cmd_render(args: argparse.Namespace) -> int:
     )
 
 
+def cmd_view(args: argparse.Namespace) -> int:
+    """Serve the interactive view of a pipeline (default: the built-in one) until Ctrl-C."""
+    from mfpipe.viewer import serve
+
+    serve(
+        _pipeline(args.pipeline),
+        backend=args.backend,
+        host=args.host,
+        port=args.port,
+        browser=not args.no_browser,
+        size=args.size,
+        frames=args.frames,
+    )
+    return 0
+
+
 def cmd_compare(args: argparse.Namespace) -> int:
     """Render on several backends and report how closely they agree."""
     from mfpipe.compare import compare
@@ -306,6 +322,16 @@ def build_parser() -> argparse.ArgumentParser:
         help="also write these progressive stages and a side-by-side strip",
     )
     p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    p = add("view", cmd_view, "look at a pipeline in the browser as it refines; orbit, pan, zoom")
+    p.add_argument("pipeline", nargs="?", metavar="PIPELINE")
+    p.add_argument("--backend", type=_names, help="backend name or preference list, as render's")
+    p.add_argument("--port", type=int, default=8765, help="TCP port (0: any free one)")
+    p.add_argument(
+        "--host", help="address to bind instead of 127.0.0.1 (warns: others can then reach it)"
+    )
+    p.add_argument("--no-browser", action="store_true", help="print the URL, open no browser")
+    p.add_argument("--frames", type=_frames, help="override the frame count n")
+    p.add_argument("--size", type=_size, help="override the output size, WxH")
     p = add("compare", cmd_compare, "render on several backends and compare the results")
     p.add_argument("pipeline", nargs="?", metavar="PIPELINE")
     p.add_argument("--backends", type=_names, help="comma-separated, default: the pipeline's list")

@@ -1,0 +1,191 @@
+"""One pipeline being looked at: its Renderer in one worker thread, the orbit camera the pages
+move, and the newest frame, encoded once (JPEG while moving, PNG at rest) for every page."""
+
+from __future__ import annotations
+
+import asyncio
+import copy
+import io
+import time
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from PIL import Image
+
+from mfpipe.scheduler import Renderer
+from mfpipe.schemas import Pipeline
+from mfpipe.srgb import to_srgb
+from mfpipe.viewer.orbit import Orbit
+
+JPEG_QUALITY = 85
+"""JPEG quality of the frames sent while the view moves (PNG, lossless, at rest)."""
+
+
+@dataclass
+class Frame:
+    """An encoded frame and what the page shows beside it."""
+
+    meta: dict[str, Any]
+    data: bytes
+
+
+@dataclass
+class Page:
+    """One connected page: how many frames it may still be sent and the last one it got."""
+
+    send: Any
+    """async callable(Frame): delivers a frame to the page."""
+    credit: int = 1
+    """Frames it may be sent before it acknowledges (one: never more than it can take)."""
+    seen: tuple[int, int] | None = None
+    """(version, frame) of the last frame sent to it."""
+
+
+def encode(image: np.ndarray, fmt: str) -> bytes:
+    """A linear RGBA multi-frame as sRGB JPEG or PNG bytes (alpha dropped: the page is opaque)."""
+    pixels = (to_srgb(image[..., :3]) * 255.0 + 0.5).astype(np.uint8)
+    out = io.BytesIO()
+    if fmt == "jpeg":
+        Image.fromarray(pixels).save(out, "JPEG", quality=JPEG_QUALITY)
+    else:
+        Image.fromarray(pixels).save(out, "PNG", compress_level=1)
+    return out.getvalue()
+
+
+@dataclass
+class View:
+    """The renderer and the pages looking at it; run() is the loop that steps and streams.
+
+    Interactions (orbit, pan, zoom) change the orbit; the loop turns a changed orbit into one
+    Renderer.update, so frame 0 of the new view comes next. While the view moves only frame 0
+    is drawn; at rest accumulation runs to n.
+    """
+
+    pipeline: Pipeline
+    backend: str | list[str] | None = None
+    size: tuple[int, int] | None = None
+    frames: int | None = None
+    pages: list[Page] = field(default_factory=list)
+    moving: bool = False
+    version: int = 0
+    """Counts the views: each update of the camera starts a new one."""
+
+    def __post_init__(self) -> None:
+        self.executor = ThreadPoolExecutor(1, thread_name_prefix="mfpipe-render")
+        self.data = self.pipeline.model_dump()
+        self.renderer: Renderer | None = None
+        self.orbit: Orbit | None = None
+        self.changed = False
+        self.wake = asyncio.Event()
+        self.runs_on = ""
+
+    async def _call(self, func: Any, *args: Any) -> Any:
+        """Run func in the render thread (all renderer work goes there)."""
+        return await asyncio.get_running_loop().run_in_executor(self.executor, func, *args)
+
+    async def start(self) -> None:
+        """Open the renderer (in the render thread) and read the camera it resolved."""
+        self.renderer = await self._call(
+            lambda: Renderer(self.data, self.backend, frames=self.frames, size=self.size)
+        )
+        setup, origin = self.renderer.plan.camera, self.renderer.scene.origin
+        self.orbit = Orbit.looking(setup.eye + origin, setup.target + origin)
+        self.runs_on = type(self.renderer.backend).runs_on()
+
+    def interact(self, message: dict[str, Any]) -> None:
+        """Apply a page's orbit/pan/zoom/rest message; raises ValueError for a bad one."""
+        kind = message.get("type")
+        assert self.orbit is not None
+        if kind == "rest":
+            self.moving = False
+        elif kind in ("orbit", "pan"):
+            dx, dy = float(message["dx"]), float(message["dy"])
+            move = self.orbit.orbited if kind == "orbit" else self.orbit.panned
+            self.orbit = move(dx, dy)
+            self.moving, self.changed = bool(message.get("moving", False)), True
+        elif kind == "zoom":
+            self.orbit = self.orbit.zoomed(float(message["factor"]))
+            self.moving, self.changed = bool(message.get("moving", False)), True
+        else:
+            raise ValueError(f"unknown message type {kind!r}")
+        self.wake.set()
+
+    def acknowledge(self, page: Page) -> None:
+        """The page has shown its frame: it may be sent the next."""
+        page.credit = 1
+        self.wake.set()
+
+    def _current(self) -> tuple[int, int]:
+        assert self.renderer is not None
+        return (self.version, self.renderer.frame)
+
+    def _waiting(self) -> list[Page]:
+        """Pages that may be sent a frame and have not seen the current one."""
+        return [p for p in self.pages if p.credit > 0 and p.seen != self._current()]
+
+    def _idle(self) -> bool:
+        """Nothing to draw: the multi-frame is complete, or the view moves and frame 0 is out."""
+        assert self.renderer is not None
+        return self.renderer.done or (self.moving and self.renderer.frame >= 1)
+
+    def _advance(self, encode_as: str | None) -> Frame | None:
+        """In the render thread: step one frame unless idle; encode the result when asked."""
+        renderer = self.renderer
+        assert renderer is not None
+        if not self._idle():
+            renderer.step()
+        if encode_as is None:
+            return None
+        started = time.perf_counter()
+        data = encode(renderer.image(), encode_as)
+        meta = {
+            "type": "frame",
+            "frame": renderer.frame,
+            "frames": renderer.frames,
+            "ms": 1000.0 * renderer.frame_times[-1] if renderer.frame_times else 0.0,
+            "encode_ms": 1000.0 * (time.perf_counter() - started),
+            "format": encode_as,
+            "backend": renderer.backend.name,
+            "runs_on": self.runs_on,
+            "version": self.version,
+            "size": list(renderer.plan.size),
+        }
+        return Frame(meta, data)
+
+    async def run(self) -> None:
+        """The loop: take camera changes, step, and send each done frame to the waiting pages."""
+        assert self.renderer is not None and self.orbit is not None
+        while True:
+            if self.changed:
+                self.changed = False
+                new = copy.deepcopy(self.data)
+                new["scene"]["camera"].update(self.orbit.camera())
+                await self._call(self.renderer.update, new)
+                self.data = new
+                self.version += 1
+            elif self._idle() and not self._waiting():
+                self.wake.clear()
+                await self.wake.wait()
+                continue
+            sending = any(p.credit > 0 for p in self.pages)  # else the frame is not encoded
+            fmt = "jpeg" if self.moving else "png"
+            frame = await self._call(self._advance, fmt if sending else None)
+            if frame is not None:
+                await self._send(frame)
+
+    async def _send(self, frame: Frame) -> None:
+        """Deliver the frame to each page that may take one."""
+        current = (frame.meta["version"], frame.meta["frame"])
+        for page in list(self.pages):
+            if page.credit > 0 and page.seen != current:
+                page.credit -= 1
+                page.seen = current
+                await page.send(frame)
+
+    async def close(self) -> None:
+        """Close the renderer in its thread and stop the thread."""
+        if self.renderer is not None:
+            await self._call(self.renderer.close)
+        self.executor.shutdown(wait=True)
