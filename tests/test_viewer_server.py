@@ -117,6 +117,7 @@ def test_orbit_restarts_at_frame_one_then_refines(backend: str) -> None:
         await ws.send_json({"type": "orbit", "dx": 40, "dy": 10, "moving": True})
         meta, moved = await next_frame(ws)
         assert (meta["version"], meta["frame"], meta["format"]) == (1, 1, "jpeg")
+        assert Image.open(io.BytesIO(moved)).format == "JPEG" and pixels(moved).shape == (48, 64, 3)
         await ws.send_json({"type": "ack"})
         with pytest.raises(asyncio.TimeoutError):  # moving: only frame 0 is drawn
             await ws.receive(timeout=QUIET)
