@@ -7,6 +7,7 @@ import asyncio
 import io
 import json
 from collections.abc import Awaitable, Callable
+from concurrent.futures import Executor, Future
 from typing import Any
 
 import numpy as np
@@ -34,9 +35,24 @@ QUIET = 0.3
 """Seconds a test waits to see that no unacknowledged frame arrives."""
 
 
+class Inline(Executor):
+    """Runs each call at once in the calling thread. moderngl's one EGL context stays current on
+    the thread that rendered first, the test process's main thread, so the View's renderer works
+    there too (`mfpipe view` has its own render thread: tests/test_viewer_browser.py)."""
+
+    def submit(self, fn: Callable[..., Any], /, *args: Any, **kwargs: Any) -> Future:
+        """A future already done with fn's result (or exception)."""
+        future: Future = Future()
+        try:
+            future.set_result(fn(*args, **kwargs))
+        except BaseException as exc:
+            future.set_exception(exc)
+        return future
+
+
 def served(backend: str, test: Callable[[TestClient, View], Awaitable[None]]) -> None:
     """Run test against a served View of PIPELINE on backend."""
-    view = View(mfpipe.load(PIPELINE), backend)
+    view = View(mfpipe.load(PIPELINE), backend, executor=Inline())
 
     async def main() -> None:
         async with TestClient(TestServer(make_app(view, TOKEN))) as client:
@@ -52,9 +68,12 @@ async def next_frame(ws: ClientWebSocketResponse) -> tuple[dict[str, Any], bytes
     return meta, await ws.receive_bytes(timeout=60)
 
 
-async def frames_until_done(ws: ClientWebSocketResponse) -> list[tuple[dict[str, Any], bytes]]:
-    """Acknowledge each frame until frame n; every frame received."""
-    got = [await next_frame(ws)]
+async def frames_until_done(
+    ws: ClientWebSocketResponse, got: list[tuple[dict[str, Any], bytes]] | None = None
+) -> list[tuple[dict[str, Any], bytes]]:
+    """Acknowledge each frame until frame n, after those already got (else the next one);
+    every frame received."""
+    got = got or [await next_frame(ws)]
     while got[-1][0]["frame"] < got[-1][0]["frames"]:
         await ws.send_json({"type": "ack"})
         got.append(await next_frame(ws))
@@ -88,12 +107,11 @@ def test_stream_refines_to_n_and_waits_for_acks(backend: str) -> None:
 
     async def test(client: TestClient, view: View) -> None:
         ws = await client.ws_connect(f"/ws?token={TOKEN}")
-        first, _ = await next_frame(ws)
+        first = await next_frame(ws)
         with pytest.raises(asyncio.TimeoutError):  # not acknowledged: nothing more comes
             await ws.receive(timeout=QUIET)
-        await ws.send_json({"type": "ack"})
-        rest = await frames_until_done(ws)
-        metas = [first] + [m for m, _ in rest]
+        rest = await frames_until_done(ws, [first])
+        metas = [m for m, _ in rest]
         counts = [m["frame"] for m in metas]
         assert counts == sorted(set(counts)) and counts[0] >= 1 and counts[-1] == FRAMES
         assert {m["backend"] for m in metas} == {backend} and metas[-1]["format"] == "png"

@@ -7,7 +7,7 @@ import asyncio
 import copy
 import io
 import time
-from concurrent.futures import ThreadPoolExecutor
+from concurrent.futures import Executor, ThreadPoolExecutor
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -18,6 +18,18 @@ from mfpipe.scheduler import Renderer
 from mfpipe.schemas import Pipeline
 from mfpipe.srgb import to_srgb
 from mfpipe.viewer.orbit import Orbit
+
+_RENDER_THREAD: list[ThreadPoolExecutor] = []
+"""The process's one render thread, made on first use and kept: the backends are not
+thread-safe, and moderngl's one EGL context is made current on the thread that renders."""
+
+
+def render_thread() -> ThreadPoolExecutor:
+    """The executor of the process's one render thread (every View's renderer works there)."""
+    if not _RENDER_THREAD:
+        _RENDER_THREAD.append(ThreadPoolExecutor(1, thread_name_prefix="mfpipe-render"))
+    return _RENDER_THREAD[0]
+
 
 JPEG_QUALITY = 85
 """JPEG quality of the frames sent while the view moves (PNG, lossless, at rest)."""
@@ -71,9 +83,11 @@ class View:
     moving: bool = False
     version: int = 0
     """Counts the views: each update of the camera starts a new one."""
+    executor: Executor | None = None
+    """Where the renderer works; None: the process's one render thread (render_thread())."""
 
     def __post_init__(self) -> None:
-        self.executor = ThreadPoolExecutor(1, thread_name_prefix="mfpipe-render")
+        self.executor = self.executor or render_thread()
         self.data = self.pipeline.model_dump()
         self.renderer: Renderer | None = None
         self.orbit: Orbit | None = None
@@ -185,7 +199,7 @@ class View:
                 await page.send(frame)
 
     async def close(self) -> None:
-        """Close the renderer in its thread and stop the thread."""
+        """Close the renderer in the render thread."""
         if self.renderer is not None:
             await self._call(self.renderer.close)
-        self.executor.shutdown(wait=True)
+            self.renderer = None

@@ -1,0 +1,128 @@
+"""The viewer in a real browser: headless system Chromium driven by Playwright. The page
+refines to frame n, a drag restarts the count at frame 1 and changes the picture, and a wrong
+token gets 403. Server logic without a browser: tests/test_viewer_server.py."""
+
+from __future__ import annotations
+
+import io
+import json
+import re
+import shutil
+import signal
+import subprocess
+import sys
+from collections.abc import Iterator
+from pathlib import Path
+
+import numpy as np
+import pytest
+from PIL import Image
+
+from tests.helpers import boxes_pipeline, unavailable
+
+playwright = pytest.importorskip("playwright.sync_api")
+
+FRAMES = 6
+SIZE = [160, 120]
+PIPELINE = boxes_pipeline(
+    [
+        {"x": 0, "y": 0, "width": 1, "depth": 1, "height": 2, "color": "#d95f02"},
+        {"x": 1.5, "y": 0.2, "width": 1, "depth": 1.5, "height": 1, "color": "#1b9e77"},
+        {"x": 0.3, "y": 1.8, "width": 2, "depth": 0.8, "height": 0.5, "color": "#7570b3"},
+    ],
+    frames=FRAMES,
+    output={"size": SIZE},
+    effects=[{"type": "antialiasing"}, {"type": "ssao", "radius": 0.6, "samples_per_frame": 4}],
+)
+WAIT_MS = 60_000
+"""Longest wait for a page state (generous: two cores shared with other work)."""
+
+
+def chromium() -> str:
+    """The system Chromium's executable (.ci/run installs it); a failure under CI if missing."""
+    path = shutil.which("chromium") or shutil.which("chromium-browser")
+    if path is None:
+        unavailable("no system Chromium (apt-get install chromium)")
+    assert path is not None
+    return path
+
+
+@pytest.fixture
+def server(backend: str, tmp_path: Path) -> Iterator[str]:
+    """`mfpipe view --no-browser --port 0` of PIPELINE on backend, in its own process (its own
+    render thread, as users run it); the URL it prints, with its token."""
+    path = tmp_path / "pipeline.json"
+    path.write_text(json.dumps(PIPELINE))
+    command = [sys.executable, "-m", "mfpipe", "view", str(path), "--no-browser", "--port", "0"]
+    process = subprocess.Popen([*command, "--backend", backend], stderr=subprocess.PIPE, text=True)
+    try:
+        assert process.stderr is not None
+        lines = []
+        for line in process.stderr:  # the URL line comes once the server listens
+            lines.append(line)
+            if found := re.search(r"(http://127\.0\.0\.1:\d+/\?token=\S+)", line):
+                break
+        else:
+            pytest.fail("mfpipe view printed no URL:\n" + "".join(lines))
+        yield found.group(1)
+    finally:
+        process.send_signal(signal.SIGINT)
+        assert process.wait(timeout=60) == 0
+
+
+@pytest.fixture
+def page() -> Iterator[playwright.Page]:
+    """A page of a headless system Chromium."""
+    with playwright.sync_playwright() as p:
+        browser = p.chromium.launch(executable_path=chromium(), headless=True)
+        try:
+            yield browser.new_page(viewport={"width": 400, "height": 300})
+        finally:
+            browser.close()
+
+
+def shown(page: playwright.Page) -> np.ndarray:
+    """The image element as the browser draws it, (H, W, 3) uint8."""
+    png = page.locator("#image").screenshot()
+    return np.asarray(Image.open(io.BytesIO(png)).convert("RGB"))
+
+
+def test_page_refines_and_drag_restarts(
+    server: str, page: playwright.Page, backend: str, tmp_path: Path
+) -> None:
+    """Frame n of n with the backend in the status line; a drag across the image restarts the
+    count (a new view first shown at frame 1: while moving only frame 0 is drawn), the view
+    refines to n again at rest (PNG), and the picture differs. (A view the drag's last move
+    makes may first be shown later than frame 1: accumulation does not wait for the page.)"""
+    page.goto(server)
+    page.wait_for_function(f"window.mfpipe.frame === {FRAMES}", timeout=WAIT_MS)
+    status = page.locator("#status").inner_text()
+    assert f"frame {FRAMES} of {FRAMES}" in status and backend in status
+    before = shown(page)
+    page.screenshot(path=tmp_path / "before.png")
+    box = page.locator("#image").bounding_box()
+    assert box is not None and (box["width"], box["height"]) == tuple(SIZE)
+    x, y = box["x"] + box["width"] / 2, box["y"] + box["height"] / 2
+    page.mouse.move(x, y)
+    page.mouse.down()
+    page.mouse.move(x + 60, y + 15, steps=6)
+    page.mouse.up()
+    page.wait_for_function(
+        f"window.mfpipe.version >= 1 && window.mfpipe.frame === {FRAMES}", timeout=WAIT_MS
+    )
+    state = page.evaluate("window.mfpipe")
+    assert 1 in state["restarts"][1:]
+    assert state["format"] == "png"
+    after = shown(page)
+    page.screenshot(path=tmp_path / "after.png")
+    assert before.shape == after.shape == (SIZE[1], SIZE[0], 3)
+    assert np.abs(before.astype(int) - after.astype(int)).max() > 64
+
+
+def test_wrong_token_gets_403(server: str, page: playwright.Page) -> None:
+    """The page without its token, or with another, is refused."""
+    base = server.split("?")[0]
+    for url in (base, f"{base}?token=guess", server[:-1]):
+        response = page.goto(url)
+        assert response is not None and response.status == 403
+        assert "403" in page.content()
