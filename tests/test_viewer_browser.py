@@ -1,6 +1,7 @@
 """The viewer in a real browser: headless system Chromium driven by Playwright. The page
 refines to frame n, a drag restarts the count at frame 1 and changes the picture, and a wrong
-token gets 403. Server logic without a browser: tests/test_viewer_server.py."""
+token gets 403. One test per backend (each starts `mfpipe view`). Server logic without a
+browser: tests/test_viewer_server.py."""
 
 from __future__ import annotations
 
@@ -17,10 +18,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 from PIL import Image
+from playwright import sync_api as playwright
 
 from tests.helpers import boxes_pipeline, unavailable
-
-playwright = pytest.importorskip("playwright.sync_api")
 
 FRAMES = 6
 SIZE = [160, 120]
@@ -87,13 +87,15 @@ def shown(page: playwright.Page) -> np.ndarray:
     return np.asarray(Image.open(io.BytesIO(png)).convert("RGB"))
 
 
-def test_page_refines_and_drag_restarts(
+def test_page_refines_drag_restarts_token_needed(
     server: str, page: playwright.Page, backend: str, tmp_path: Path
 ) -> None:
     """Frame n of n with the backend in the status line; a drag across the image restarts the
     count (a new view first shown at frame 1: while moving only frame 0 is drawn), the view
-    refines to n again at rest (PNG), and the picture differs. (A view the drag's last move
-    makes may first be shown later than frame 1: accumulation does not wait for the page.)"""
+    refines to n again at rest (PNG), and the picture differs; the page without its token, or
+    with another, gets 403 (one server for both: each costs a process start). A view the drag's
+    last move makes may first be shown later than frame 1: accumulation does not wait for the
+    page."""
     page.goto(server)
     page.wait_for_function(f"window.mfpipe.frame === {FRAMES}", timeout=WAIT_MS)
     status = page.locator("#status").inner_text()
@@ -117,12 +119,8 @@ def test_page_refines_and_drag_restarts(
     page.screenshot(path=tmp_path / "after.png")
     assert before.shape == after.shape == (SIZE[1], SIZE[0], 3)
     assert np.abs(before.astype(int) - after.astype(int)).max() > 64
-
-
-def test_wrong_token_gets_403(server: str, page: playwright.Page) -> None:
-    """The page without its token, or with another, is refused."""
     base = server.split("?")[0]
-    for url in (base, f"{base}?token=guess", server[:-1]):
+    for url in (base, f"{base}?token=guess", server[:-1]):  # the same page without its token
         response = page.goto(url)
         assert response is not None and response.status == 403
         assert "403" in page.content()
