@@ -1,5 +1,6 @@
 """One pipeline being looked at: its Renderer in one worker thread, the orbit camera the pages
-move, and the newest frame, encoded once (JPEG while moving, PNG at rest) for every page."""
+move, and the newest frame, encoded once (JPEG while moving, PNG at rest, in a second thread
+while the next frame renders) for every page."""
 
 from __future__ import annotations
 
@@ -29,6 +30,17 @@ def render_thread() -> ThreadPoolExecutor:
     if not _RENDER_THREAD:
         _RENDER_THREAD.append(ThreadPoolExecutor(1, thread_name_prefix="mfpipe-render"))
     return _RENDER_THREAD[0]
+
+
+_ENCODE_THREAD: list[ThreadPoolExecutor] = []
+"""The thread that encodes frames, beside the render thread (PIL releases the GIL)."""
+
+
+def encode_thread() -> ThreadPoolExecutor:
+    """The executor of the process's one encode thread, made on first use."""
+    if not _ENCODE_THREAD:
+        _ENCODE_THREAD.append(ThreadPoolExecutor(1, thread_name_prefix="mfpipe-encode"))
+    return _ENCODE_THREAD[0]
 
 
 JPEG_QUALITY = 85
@@ -94,6 +106,8 @@ class View:
         self.changed = False
         self.wake = asyncio.Event()
         self.runs_on = ""
+        self.deliveries: set[asyncio.Task] = set()
+        """Frames being encoded and sent (kept so that they are not collected mid-way)."""
 
     async def _call(self, func: Any, *args: Any) -> Any:
         """Run func in the render thread (all renderer work goes there)."""
@@ -144,29 +158,27 @@ class View:
         assert self.renderer is not None
         return self.renderer.done or (self.moving and self.renderer.frame >= 1)
 
-    def _advance(self, encode_as: str | None) -> Frame | None:
-        """In the render thread: step one frame unless idle; encode the result when asked."""
+    def _advance(self, read_as: str | None) -> tuple[dict[str, Any], np.ndarray] | None:
+        """In the render thread: step one frame unless idle; when asked, read the multi-frame
+        back with the metadata the page shows (it is encoded elsewhere, see _deliver)."""
         renderer = self.renderer
         assert renderer is not None
         if not self._idle():
             renderer.step()
-        if encode_as is None:
+        if read_as is None:
             return None
-        started = time.perf_counter()
-        data = encode(renderer.image(), encode_as)
         meta = {
             "type": "frame",
             "frame": renderer.frame,
             "frames": renderer.frames,
             "ms": 1000.0 * renderer.frame_times[-1] if renderer.frame_times else 0.0,
-            "encode_ms": 1000.0 * (time.perf_counter() - started),
-            "format": encode_as,
+            "format": read_as,
             "backend": renderer.backend.name,
             "runs_on": self.runs_on,
             "version": self.version,
             "size": list(renderer.plan.size),
         }
-        return Frame(meta, data)
+        return meta, renderer.image()
 
     async def run(self) -> None:
         """The loop: take camera changes, step, and send each done frame to the waiting pages."""
@@ -185,18 +197,30 @@ class View:
                 continue
             sending = any(p.credit > 0 for p in self.pages)  # else the frame is not encoded
             fmt = "jpeg" if self.moving else "png"
-            frame = await self._call(self._advance, fmt if sending else None)
-            if frame is not None:
-                await self._send(frame)
+            done = await self._call(self._advance, fmt if sending else None)
+            if done is not None:
+                self._send(*done)
 
-    async def _send(self, frame: Frame) -> None:
-        """Deliver the frame to each page that may take one."""
-        current = (frame.meta["version"], frame.meta["frame"])
-        for page in list(self.pages):
-            if page.credit > 0 and page.seen != current:
-                page.credit -= 1
-                page.seen = current
-                await page.send(frame)
+    def _send(self, meta: dict[str, Any], image: np.ndarray) -> None:
+        """Give the frame to each page that may take one; it is encoded and delivered in a
+        task, so the render thread goes on to the next frame meanwhile."""
+        current = (meta["version"], meta["frame"])
+        pages = [p for p in self.pages if p.credit > 0 and p.seen != current]
+        for page in pages:
+            page.credit -= 1
+            page.seen = current
+        task = asyncio.create_task(self._deliver(pages, meta, image))
+        self.deliveries.add(task)
+        task.add_done_callback(self.deliveries.discard)
+
+    async def _deliver(self, pages: list[Page], meta: dict[str, Any], image: np.ndarray) -> None:
+        """Encode the frame once, in the encode thread, and send it to the pages."""
+        started = time.perf_counter()
+        loop = asyncio.get_running_loop()
+        data = await loop.run_in_executor(encode_thread(), encode, image, meta["format"])
+        meta["encode_ms"] = 1000.0 * (time.perf_counter() - started)
+        for page in pages:
+            await page.send(Frame(meta, data))
 
     async def close(self) -> None:
         """Close the renderer in the render thread."""
