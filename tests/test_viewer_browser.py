@@ -64,6 +64,7 @@ def server(backend: str, tmp_path: Path) -> Iterator[str]:
                 break
         else:
             pytest.fail("mfpipe view printed no URL:\n" + "".join(lines))
+        assert not any("warning" in line for line in lines)  # 127.0.0.1: nothing to warn of
         yield found.group(1)
     finally:
         process.send_signal(signal.SIGINT)

@@ -6,8 +6,13 @@ from __future__ import annotations
 import asyncio
 import io
 import json
+import re
+import signal
+import subprocess
+import sys
 from collections.abc import Awaitable, Callable
 from concurrent.futures import Executor, Future
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -153,3 +158,26 @@ def test_orbit_restarts_at_frame_one_then_refines(backend: str) -> None:
         await ws.close()
 
     served(backend, test)
+
+
+def test_view_command_warns_for_another_host(tmp_path: Path) -> None:
+    """`mfpipe view --host H` says that others can reach it, prints the URL with its token on
+    H, and a SIGINT stops it cleanly."""
+    path = tmp_path / "pipeline.json"
+    path.write_text(json.dumps(PIPELINE))
+    command = [sys.executable, "-m", "mfpipe", "view", str(path), "--no-browser", "--port", "0"]
+    process = subprocess.Popen(
+        [*command, "--host", "localhost", "--backend", "warp"], stderr=subprocess.PIPE, text=True
+    )
+    try:
+        assert process.stderr is not None
+        lines = []
+        for line in process.stderr:
+            lines.append(line)
+            if "token=" in line:
+                break
+    finally:
+        process.send_signal(signal.SIGINT)
+        assert process.wait(timeout=60) == 0
+    assert "warning" in lines[0] and "localhost" in lines[0]
+    assert re.search(r"http://localhost:\d+/\?token=\S{20,}", lines[-1]), lines
