@@ -1,7 +1,7 @@
 """The viewer in a real browser: headless system Chromium driven by Playwright. The page
 refines to frame n, a drag restarts the count at frame 1 and changes the picture, and a wrong
-token gets 403. One test per backend (each starts `mfpipe view`). Server logic without a
-browser: tests/test_viewer_server.py."""
+token gets 403, a click focuses. One test per backend (each starts `mfpipe view`). Server
+logic without a browser: tests/test_viewer_server.py."""
 
 from __future__ import annotations
 
@@ -32,7 +32,11 @@ PIPELINE = boxes_pipeline(
     ],
     frames=FRAMES,
     output={"size": SIZE},
-    effects=[{"type": "antialiasing"}, {"type": "ssao", "radius": 0.6, "samples_per_frame": 4}],
+    effects=[
+        {"type": "antialiasing"},
+        {"type": "ssao", "radius": 0.6, "samples_per_frame": 4},
+        {"type": "depth_of_field", "coc": 0.02},
+    ],
 )
 WAIT_MS = 60_000
 """Longest wait for a page state (generous: two cores shared with other work)."""
@@ -93,10 +97,10 @@ def test_page_refines_drag_restarts_token_needed(
 ) -> None:
     """Frame n of n with the backend in the status line; a drag across the image restarts the
     count (a new view first shown at frame 1: while moving only frame 0 is drawn), the view
-    refines to n again at rest (PNG), and the picture differs; the page without its token, or
-    with another, gets 403 (one server for both: each costs a process start). A view the drag's
-    last move makes may first be shown later than frame 1: accumulation does not wait for the
-    page."""
+    refines to n again at rest (PNG), and the picture differs; a click (focus there) starts
+    another view that refines to a different picture; the page without its token, or with
+    another, gets 403 (one server for all: each costs a process start). A view the drag's last
+    move makes may first be shown later than frame 1: accumulation does not wait for the page."""
     page.goto(server)
     page.wait_for_function(f"window.mfpipe.frame === {FRAMES}", timeout=WAIT_MS)
     status = page.locator("#status").inner_text()
@@ -120,6 +124,12 @@ def test_page_refines_drag_restarts_token_needed(
     page.screenshot(path=tmp_path / "after.png")
     assert before.shape == after.shape == (SIZE[1], SIZE[0], 3)
     assert np.abs(before.astype(int) - after.astype(int)).max() > 64
+    version = state["version"]
+    page.mouse.click(x, y)  # click to focus there: a new view, refined to n
+    page.wait_for_function(
+        f"window.mfpipe.version > {version} && window.mfpipe.frame === {FRAMES}", timeout=WAIT_MS
+    )
+    assert not np.array_equal(shown(page), after)
     base = server.split("?")[0]
     for url in (base, f"{base}?token=guess", server[:-1]):  # the same page without its token
         response = page.goto(url)

@@ -181,3 +181,35 @@ def test_view_command_warns_for_another_host(tmp_path: Path) -> None:
         assert process.wait(timeout=60) == 0
     assert "warning" in lines[0] and "localhost" in lines[0]
     assert re.search(r"http://localhost:\d+/\?token=\S{20,}", lines[-1]), lines
+
+
+def test_click_to_focus_sets_the_focal_distance(backend: str) -> None:
+    """A focus message at the image's centre: the depth of field's focal distance becomes the
+    view depth drawn there (between the clip planes), the view restarts and refines to a fresh
+    render of that pipeline; a click where nothing is drawn changes nothing."""
+    data = {**PIPELINE, "effects": [*PIPELINE["effects"], {"type": "depth_of_field"}]}
+    view = View(mfpipe.load(data), backend, executor=Inline())
+
+    async def main() -> None:
+        async with TestClient(TestServer(make_app(view, TOKEN))) as client:
+            ws = await client.ws_connect(f"/ws?token={TOKEN}")
+            await frames_until_done(ws)
+            await ws.send_json({"type": "ack"})
+            assert view.renderer is not None
+            camera = view.renderer.plan.camera
+            await ws.send_json({"type": "focus", "x": 32, "y": 24})
+            done = await frames_until_done(ws)
+            dof = next(e for e in view.data["effects"] if e["type"] == "depth_of_field")
+            assert done[-1][0]["version"] == 1
+            assert camera.near < dof["focal_distance"] < camera.far
+            assert dof["focal_distance"] != camera.focal_distance
+            expected = encode(mfpipe.render(view.data, backend).image, "png")
+            assert np.array_equal(pixels(done[-1][1]), pixels(expected))
+            await ws.send_json({"type": "ack"})
+            await ws.send_json({"type": "focus", "x": 0, "y": 0})  # the white corner
+            with pytest.raises(asyncio.TimeoutError):
+                await ws.receive(timeout=QUIET)
+            assert view.version == 1
+            await ws.close()
+
+    asyncio.run(main())

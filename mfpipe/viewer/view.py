@@ -104,6 +104,8 @@ class View:
         self.renderer: Renderer | None = None
         self.orbit: Orbit | None = None
         self.changed = False
+        self.focus: tuple[int, int] | None = None
+        """A pixel (x, y, top row first) clicked to focus on, until the loop takes it."""
         self.wake = asyncio.Event()
         self.runs_on = ""
         self.deliveries: set[asyncio.Task] = set()
@@ -133,12 +135,37 @@ class View:
             move = self.orbit.orbited if kind == "orbit" else self.orbit.panned
             self.orbit = move(dx, dy)
             self.moving, self.changed = bool(message.get("moving", False)), True
+        elif kind == "focus":
+            self.focus = (int(message["x"]), int(message["y"]))
         elif kind == "zoom":
             self.orbit = self.orbit.zoomed(float(message["factor"]))
             self.moving, self.changed = bool(message.get("moving", False)), True
         else:
             raise ValueError(f"unknown message type {kind!r}")
         self.wake.set()
+
+    def _depth_at(self, x: int, y: int) -> float | None:
+        """In the render thread: the view depth drawn at pixel (x, y) in the last frame's
+        G-buffer, or None off the image or where nothing was drawn."""
+        renderer = self.renderer
+        assert renderer is not None
+        width, height = renderer.plan.size
+        if not (0 <= x < width and 0 <= y < height):
+            return None
+        z = float(renderer.image("depth")[y, x])  # reversed-Z window depth, 0: nothing
+        camera = renderer.plan.camera
+        if z <= 0.0:
+            return None
+        return camera.near * camera.far / (z * (camera.far - camera.near) + camera.near)
+
+    def _set_focus(self, distance: float | None) -> bool:
+        """Make distance the depth of field's focal distance; whether the pipeline changed (not
+        without a depth of field effect or a depth)."""
+        dof = next((e for e in self.data["effects"] if e["type"] == "depth_of_field"), None)
+        if distance is None or dof is None:
+            return False
+        dof["focal_distance"] = distance
+        return True
 
     def acknowledge(self, page: Page) -> None:
         """The page has shown its frame: it may be sent the next."""
@@ -184,6 +211,10 @@ class View:
         """The loop: take camera changes, step, and send each done frame to the waiting pages."""
         assert self.renderer is not None and self.orbit is not None
         while True:
+            if self.focus is not None:
+                distance = await self._call(self._depth_at, *self.focus)
+                self.focus = None
+                self.changed |= self._set_focus(distance)
             if self.changed:
                 self.changed = False
                 new = copy.deepcopy(self.data)
