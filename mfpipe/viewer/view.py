@@ -82,9 +82,9 @@ def encode(image: np.ndarray, fmt: str) -> bytes:
 class View:
     """The renderer and the pages looking at it; run() is the loop that steps and streams.
 
-    Interactions (orbit, pan, zoom) change the orbit; the loop turns a changed orbit into one
-    Renderer.update, so frame 0 of the new view comes next. While the view moves only frame 0
-    is drawn; at rest accumulation runs to n.
+    Interactions (orbit, pan, zoom, focus) change the orbit or the focal distance; the loop
+    turns a change into one Renderer.update, so frame 0 of the new view comes next. While the
+    view moves only frame 0 is drawn; at rest accumulation runs to n.
     """
 
     pipeline: Pipeline
