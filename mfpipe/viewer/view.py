@@ -1,0 +1,260 @@
+"""One pipeline being looked at: its Renderer in one worker thread, the orbit camera the pages
+move, and the newest frame, encoded once (JPEG while moving, PNG at rest, in a second thread
+while the next frame renders) for every page."""
+
+from __future__ import annotations
+
+import asyncio
+import copy
+import io
+import time
+from concurrent.futures import Executor, ThreadPoolExecutor
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from PIL import Image
+
+from mfpipe.scheduler import Renderer
+from mfpipe.schemas import Pipeline
+from mfpipe.srgb import to_srgb
+from mfpipe.viewer.orbit import Orbit
+
+_RENDER_THREAD: list[ThreadPoolExecutor] = []
+"""The process's one render thread, made on first use and kept: the backends are not
+thread-safe, and moderngl's one EGL context is made current on the thread that renders."""
+
+
+def render_thread() -> ThreadPoolExecutor:
+    """The executor of the process's one render thread (every View's renderer works there)."""
+    if not _RENDER_THREAD:
+        _RENDER_THREAD.append(ThreadPoolExecutor(1, thread_name_prefix="mfpipe-render"))
+    return _RENDER_THREAD[0]
+
+
+_ENCODE_THREAD: list[ThreadPoolExecutor] = []
+"""The thread that encodes frames, beside the render thread (PIL releases the GIL)."""
+
+
+def encode_thread() -> ThreadPoolExecutor:
+    """The executor of the process's one encode thread, made on first use."""
+    if not _ENCODE_THREAD:
+        _ENCODE_THREAD.append(ThreadPoolExecutor(1, thread_name_prefix="mfpipe-encode"))
+    return _ENCODE_THREAD[0]
+
+
+JPEG_QUALITY = 85
+"""JPEG quality of the frames sent while the view moves (PNG, lossless, at rest)."""
+
+
+@dataclass
+class Frame:
+    """An encoded frame and what the page shows beside it."""
+
+    meta: dict[str, Any]
+    data: bytes
+
+
+@dataclass
+class Page:
+    """One connected page: how many frames it may still be sent and the last one it got."""
+
+    send: Any
+    """async callable(Frame): delivers a frame to the page."""
+    credit: int = 1
+    """Frames it may be sent before it acknowledges (one: never more than it can take)."""
+    seen: tuple[int, int] | None = None
+    """(version, frame) of the last frame sent to it."""
+
+
+def encode(image: np.ndarray, fmt: str) -> bytes:
+    """A linear RGBA multi-frame as sRGB JPEG or PNG bytes (alpha dropped: the page is opaque)."""
+    pixels = (to_srgb(image[..., :3]) * 255.0 + 0.5).astype(np.uint8)
+    out = io.BytesIO()
+    if fmt == "jpeg":
+        Image.fromarray(pixels).save(out, "JPEG", quality=JPEG_QUALITY)
+    else:
+        Image.fromarray(pixels).save(out, "PNG", compress_level=1)
+    return out.getvalue()
+
+
+@dataclass
+class View:
+    """The renderer and the pages looking at it; run() is the loop that steps and streams.
+
+    Interactions (orbit, pan, zoom, focus) change the orbit or the focal distance; the loop
+    turns a change into one Renderer.update, so frame 0 of the new view comes next. While the
+    view moves only frame 0 is drawn; at rest accumulation runs to n.
+    """
+
+    pipeline: Pipeline
+    backend: str | list[str] | None = None
+    size: tuple[int, int] | None = None
+    frames: int | None = None
+    pages: list[Page] = field(default_factory=list)
+    moving: bool = False
+    version: int = 0
+    """Counts the views: each update of the camera starts a new one."""
+    executor: Executor | None = None
+    """Where the renderer works; None: the process's one render thread (render_thread())."""
+
+    def __post_init__(self) -> None:
+        self.executor = self.executor or render_thread()
+        self.data = self.pipeline.model_dump()
+        self.renderer: Renderer | None = None
+        self.orbit: Orbit | None = None
+        self.changed = False
+        self.focus: tuple[int, int] | None = None
+        """A pixel (x, y, top row first) clicked to focus on, until the loop takes it."""
+        self.wake = asyncio.Event()
+        self.runs_on = ""
+        self.deliveries: set[asyncio.Task] = set()
+        """Frames being encoded and sent (kept so that they are not collected mid-way)."""
+
+    async def _call(self, func: Any, *args: Any) -> Any:
+        """Run func in the render thread (all renderer work goes there)."""
+        return await asyncio.get_running_loop().run_in_executor(self.executor, func, *args)
+
+    async def start(self) -> None:
+        """Open the renderer (in the render thread) and read the camera it resolved."""
+        self.renderer = await self._call(
+            lambda: Renderer(self.data, self.backend, frames=self.frames, size=self.size)
+        )
+        setup, origin = self.renderer.plan.camera, self.renderer.scene.origin
+        self.orbit = Orbit.looking(setup.eye + origin, setup.target + origin)
+        self.runs_on = type(self.renderer.backend).runs_on()
+
+    def interact(self, message: dict[str, Any]) -> None:
+        """Apply a page's orbit/pan/zoom/rest message; raises ValueError for a bad one."""
+        kind = message.get("type")
+        assert self.orbit is not None
+        if kind == "rest":
+            self.moving = False
+        elif kind in ("orbit", "pan"):
+            dx, dy = float(message["dx"]), float(message["dy"])
+            move = self.orbit.orbited if kind == "orbit" else self.orbit.panned
+            self.orbit = move(dx, dy)
+            self.moving, self.changed = bool(message.get("moving", False)), True
+        elif kind == "focus":
+            self.focus = (int(message["x"]), int(message["y"]))
+        elif kind == "zoom":
+            self.orbit = self.orbit.zoomed(float(message["factor"]))
+            self.moving, self.changed = bool(message.get("moving", False)), True
+        else:
+            raise ValueError(f"unknown message type {kind!r}")
+        self.wake.set()
+
+    def _depth_at(self, x: int, y: int) -> float | None:
+        """In the render thread: the view depth drawn at pixel (x, y) in the last frame's
+        G-buffer, or None off the image or where nothing was drawn."""
+        renderer = self.renderer
+        assert renderer is not None
+        width, height = renderer.plan.size
+        if not (0 <= x < width and 0 <= y < height):
+            return None
+        z = float(renderer.image("depth")[y, x])  # reversed-Z window depth, 0: nothing
+        camera = renderer.plan.camera
+        if z <= 0.0:
+            return None
+        return camera.near * camera.far / (z * (camera.far - camera.near) + camera.near)
+
+    def _set_focus(self, distance: float | None) -> bool:
+        """Make distance the depth of field's focal distance; whether the pipeline changed (not
+        without a depth of field effect or a depth)."""
+        dof = next((e for e in self.data["effects"] if e["type"] == "depth_of_field"), None)
+        if distance is None or dof is None:
+            return False
+        dof["focal_distance"] = distance
+        return True
+
+    def acknowledge(self, page: Page) -> None:
+        """The page has shown its frame: it may be sent the next."""
+        page.credit = 1
+        self.wake.set()
+
+    def _current(self) -> tuple[int, int]:
+        assert self.renderer is not None
+        return (self.version, self.renderer.frame)
+
+    def _waiting(self) -> list[Page]:
+        """Pages that may be sent a frame and have not seen the current one."""
+        return [p for p in self.pages if p.credit > 0 and p.seen != self._current()]
+
+    def _idle(self) -> bool:
+        """Nothing to draw: the multi-frame is complete, or the view moves and frame 0 is out."""
+        assert self.renderer is not None
+        return self.renderer.done or (self.moving and self.renderer.frame >= 1)
+
+    def _advance(self, read_as: str | None) -> tuple[dict[str, Any], np.ndarray] | None:
+        """In the render thread: step one frame unless idle; when asked, read the multi-frame
+        back with the metadata the page shows (it is encoded elsewhere, see _deliver)."""
+        renderer = self.renderer
+        assert renderer is not None
+        if not self._idle():
+            renderer.step()
+        if read_as is None:
+            return None
+        meta = {
+            "type": "frame",
+            "frame": renderer.frame,
+            "frames": renderer.frames,
+            "ms": 1000.0 * renderer.frame_times[-1] if renderer.frame_times else 0.0,
+            "format": read_as,
+            "backend": renderer.backend.name,
+            "runs_on": self.runs_on,
+            "version": self.version,
+            "size": list(renderer.plan.size),
+        }
+        return meta, renderer.image()
+
+    async def run(self) -> None:
+        """The loop: take camera changes, step, and send each done frame to the waiting pages."""
+        assert self.renderer is not None and self.orbit is not None
+        while True:
+            if self.focus is not None:
+                distance = await self._call(self._depth_at, *self.focus)
+                self.focus = None
+                self.changed |= self._set_focus(distance)
+            if self.changed:
+                self.changed = False
+                new = copy.deepcopy(self.data)
+                new["scene"]["camera"].update(self.orbit.camera())
+                await self._call(self.renderer.update, new)
+                self.data = new
+                self.version += 1
+            elif self._idle() and not self._waiting():
+                self.wake.clear()
+                await self.wake.wait()
+                continue
+            sending = any(p.credit > 0 for p in self.pages)  # else the frame is not encoded
+            fmt = "jpeg" if self.moving else "png"
+            done = await self._call(self._advance, fmt if sending else None)
+            if done is not None:
+                self._send(*done)
+
+    def _send(self, meta: dict[str, Any], image: np.ndarray) -> None:
+        """Give the frame to each page that may take one; it is encoded and delivered in a
+        task, so the render thread goes on to the next frame meanwhile."""
+        current = (meta["version"], meta["frame"])
+        pages = [p for p in self.pages if p.credit > 0 and p.seen != current]
+        for page in pages:
+            page.credit -= 1
+            page.seen = current
+        task = asyncio.create_task(self._deliver(pages, meta, image))
+        self.deliveries.add(task)
+        task.add_done_callback(self.deliveries.discard)
+
+    async def _deliver(self, pages: list[Page], meta: dict[str, Any], image: np.ndarray) -> None:
+        """Encode the frame once, in the encode thread, and send it to the pages."""
+        started = time.perf_counter()
+        loop = asyncio.get_running_loop()
+        data = await loop.run_in_executor(encode_thread(), encode, image, meta["format"])
+        meta["encode_ms"] = 1000.0 * (time.perf_counter() - started)
+        for page in pages:
+            await page.send(Frame(meta, data))
+
+    async def close(self) -> None:
+        """Close the renderer in the render thread."""
+        if self.renderer is not None:
+            await self._call(self.renderer.close)
+            self.renderer = None
