@@ -208,8 +208,9 @@ def cmd_accuracy(args: argparse.Namespace) -> int:
     """Error against references per frame count and the time it took, per setting; with
     --budget, the settings with the lowest effect-region error within that time.
 
-    SIGINT writes rows.csv and report.json with the jobs finished so far and exits with 130;
-    run again with the same --out to resume (finished jobs are read from OUT/jobs/).
+    SIGINT or SIGTERM writes rows.csv and report.json with the jobs finished so far and exits
+    with 130 or 143; run again with the same --out to resume (finished jobs are read from
+    OUT/jobs/).
     """
     from mfpipe import accuracy as study
 
@@ -253,7 +254,7 @@ def cmd_accuracy(args: argparse.Namespace) -> int:
             study.write_report(stop.report, out, plots=False)
         where = f"; wrote {out}/rows.csv, run again to resume" if out is not None else ""
         print(f"mfpipe accuracy: interrupted, {len(stop.rows)} rows{where}", file=sys.stderr)
-        return 130
+        return stop.exit_code
     if args.budget is None:
         print(report.table())
     else:

@@ -297,18 +297,20 @@ def _study(out: Path, cache: Path) -> subprocess.Popen:
     )
 
 
-def test_sigint_writes_the_rows_so_far_and_the_rerun_resumes(tmp_path) -> None:
-    """SIGINT to a running `mfpipe accuracy`: exit 130 with rows.csv of the finished jobs;
-    the same command again runs only the rest and ends with those rows unchanged."""
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
+def test_a_stop_signal_writes_the_rows_so_far_and_the_rerun_resumes(tmp_path, signum) -> None:
+    """SIGINT or SIGTERM to a running `mfpipe accuracy`: the job in progress ends, then exit
+    128 + signum with rows.csv of the finished jobs; the same command again runs only the
+    rest and ends with those rows unchanged."""
     out = tmp_path / "acc"
     proc = _study(out, tmp_path / "cache")
     deadline = time.monotonic() + 120
     while time.monotonic() < deadline and len(list((out / "jobs").glob("*.json"))) < 3:
         assert proc.poll() is None, proc.communicate()
         time.sleep(0.05)
-    proc.send_signal(signal.SIGINT)
+    proc.send_signal(signum)
     _, err = proc.communicate(timeout=60)
-    assert proc.returncode == 130, err
+    assert proc.returncode == 128 + signum, err
     with (out / "rows.csv").open() as f:
         partial = list(csv.DictReader(f))
     done = len(list((out / "jobs").glob("*.json")))

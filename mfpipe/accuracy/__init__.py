@@ -69,7 +69,8 @@ def accuracy(
     size: tuple[int, int] | None = None,
 ) -> Report:
     """Run a study of the pipeline (at size, when given) and return its report; jobs already in
-    out/jobs are not run again. SIGINT raises Interrupted with the report of the rows so far."""
+    out/jobs are not run again. SIGINT or SIGTERM raises Interrupted with the report of the
+    rows so far."""
     base = with_overrides(load(pipeline), None, size)
     names = backends or base.backends
     jobs = plan_jobs(base, names, frames, sweeps, modes, reference_frames)
@@ -87,7 +88,8 @@ def accuracy(
     try:
         outcome = run_jobs(jobs, out, use_cache, serial, workers, scheduler, progress)
     except Interrupted as stop:
-        raise Interrupted(stop.rows, Report(stop.rows, {**meta, "interrupted": True})) from None
+        report = Report(stop.rows, {**meta, "interrupted": True})
+        raise Interrupted(stop.rows, report, stop.signum) from None
     meta.update(ran=outcome.ran, cached=outcome.cached)
     return Report(outcome.rows, meta)
 

@@ -13,6 +13,7 @@ from __future__ import annotations
 import contextlib
 import json
 import logging
+import signal
 import time
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
@@ -20,15 +21,24 @@ from pathlib import Path
 
 from mfpipe.accuracy.jobs import Job, Reference, make_reference, run_job
 from mfpipe.imageio import atomic_path
+from mfpipe.render_file import Interrupted as StoppedAtOnce
+from mfpipe.render_file import StopRequests
 
 
 class Interrupted(Exception):
-    """The study was stopped (SIGINT); rows holds the rows of the jobs finished so far (and
-    report, where the caller made one of them)."""
+    """The study was stopped (SIGINT or SIGTERM, signum); rows holds the rows of the jobs
+    finished so far (and report, where the caller made one of them)."""
 
-    def __init__(self, rows: list[dict], report: object = None) -> None:
+    def __init__(
+        self, rows: list[dict], report: object = None, signum: int = signal.SIGINT
+    ) -> None:
         super().__init__(f"interrupted with {len(rows)} rows")
-        self.rows, self.report = rows, report
+        self.rows, self.report, self.signum = rows, report, signum
+
+    @property
+    def exit_code(self) -> int:
+        """128 + the signal number, as a shell reports a process the signal ended."""
+        return 128 + self.signum
 
 
 @dataclass
@@ -163,7 +173,11 @@ def run_jobs(
     progress: Callable[[str], None] | None = None,
 ) -> Outcome:
     """Run the jobs not already in out/jobs (serially or on Dask) and return all their rows in
-    job order; on KeyboardInterrupt raise Interrupted with the rows of the jobs done so far."""
+    job order; on SIGINT or SIGTERM raise Interrupted with the rows of the jobs done so far.
+
+    Serially the first signal is only recorded and the study stops after the job in progress,
+    so no rendering is cut off inside a backend (a KeyboardInterrupt in the middle of a GL or
+    warp call could crash the process at exit); a second one stops at once."""
     cache = JobCache(out)
     done: dict[str, list[dict]] = {}
     for job in jobs:
@@ -177,20 +191,25 @@ def run_jobs(
     def in_order() -> list[dict]:
         return [row for job in jobs if job.key in done for row in done[job.key]]
 
-    try:
-        if pending:
-            finished = (
-                _serial(pending, use_cache)
-                if serial
-                else _distributed(pending, use_cache, workers, scheduler)
-            )
-            with contextlib.closing(finished):  # a stop ends the cluster here, not at exit
-                for job, rows in finished:
-                    cache.put(job, rows)
-                    done[job.key] = rows
-                    outcome.ran += 1
-                    meter.tick(job)
-    except KeyboardInterrupt:
-        raise Interrupted(in_order()) from None
+    with StopRequests() as stop:
+        stop.deferred = serial
+        try:
+            if pending:
+                finished = (
+                    _serial(pending, use_cache)
+                    if serial
+                    else _distributed(pending, use_cache, workers, scheduler)
+                )
+                with contextlib.closing(finished):  # a stop ends the cluster here, not at exit
+                    for job, rows in finished:
+                        cache.put(job, rows)
+                        done[job.key] = rows
+                        outcome.ran += 1
+                        meter.tick(job)
+                        if stop.signum is not None:
+                            raise Interrupted(in_order(), signum=stop.signum)
+        except (KeyboardInterrupt, StoppedAtOnce) as cut:
+            signum = getattr(cut, "signum", signal.SIGINT)
+            raise Interrupted(in_order(), signum=signum) from None
     outcome.rows = in_order()
     return outcome
