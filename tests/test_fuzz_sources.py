@@ -242,6 +242,11 @@ def geojson(draw: st.DrawFn) -> tuple[Any, int]:
     projection=st.sampled_from(["auto", "transverse_mercator", "none", "EPSG:3857"]),
     mapped=st.booleans(),
 )
+@example(  # found by this test: an empty hole in a polygon that crosses the seam
+    doc=({"type": "Polygon", "coordinates": [[[57.0, 0.0], [57.0, 0.0], [-124.0, 0.0]], []]}, 1),
+    projection="auto",
+    mapped=False,
+)
 def test_fuzzed_geojson_gives_a_scene_or_a_scene_error(
     doc: tuple[Any, int], projection: str, mapped: bool
 ) -> None:

@@ -133,9 +133,13 @@ def _crosses_seam(geometry: shapely.Geometry, lon0: float) -> bool:
 def _unwrapped(polygon: shapely.Polygon, lon0: float) -> shapely.Polygon | None:
     """The polygon with each ring's longitudes made continuous around lon0 (relative to it);
     None if a ring does not close that way (it winds around a pole)."""
+    if polygon.exterior.is_empty:
+        return polygon
     rings = []
     for ring in (polygon.exterior, *polygon.interiors):
         xy = np.asarray(ring.coords)
+        if len(xy) == 0:  # an empty hole (GeoJSON allows "[]") adds nothing
+            continue
         relative = np.unwrap((xy[:, 0] - lon0 + 180.0) % 360.0 - 180.0, period=360.0)
         if abs(relative[-1] - relative[0]) > 180.0:  # off by a turn (rounding aside)
             return None
