@@ -59,6 +59,14 @@ def backend_class(name: str) -> type[Backend]:
 # --- pipelines -----------------------------------------------------------------------------
 
 
+TWO_BOXES = [
+    {"x": 0, "y": 0, "width": 1, "depth": 1, "height": 2, "color": "#d95f02"},
+    {"x": 1.5, "y": 0.2, "width": 1, "depth": 1.5, "height": 1, "color": "#1b9e77"},
+]
+"""A tall and a low box side by side: edges, a shadow on the ground and between them, and a
+corner for SSAO, in few pixels (the usual small scene of the backend tests)."""
+
+
 def boxes_pipeline(boxes: list[dict], **top: object) -> dict:
     """A pipeline dict of the given boxes, small output, no effects unless given."""
     pipeline: dict = {

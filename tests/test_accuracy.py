@@ -30,13 +30,10 @@ from mfpipe.accuracy import (
 from mfpipe.accuracy.pareto import best_within, candidates, front
 from mfpipe.accuracy.regions import effect_region
 from mfpipe.plots import log_ticks
-from tests.helpers import boxes_pipeline
+from tests.helpers import TWO_BOXES, boxes_pipeline
 
 ROOT = Path(__file__).parent.parent
-BOXES = [
-    {"x": 0, "y": 0, "width": 1, "depth": 1, "height": 2, "color": "#d95f02"},
-    {"x": 1.5, "y": 0.2, "width": 1, "depth": 1.5, "height": 1, "color": "#1b9e77"},
-]
+BOXES = TWO_BOXES
 EFFECTS = [
     {"type": "antialiasing"},
     {"type": "depth_of_field", "coc": 0.03},

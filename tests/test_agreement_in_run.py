@@ -17,16 +17,13 @@ from mfpipe import backends
 from mfpipe.cli import main
 from mfpipe.errors import BackendUnavailable, PipelineError
 from mfpipe.imageio import read_image
-from tests.helpers import backend_class, boxes_pipeline, require_available
+from tests.helpers import TWO_BOXES, backend_class, boxes_pipeline, require_available
 
 ROOT = Path(__file__).parent.parent
 EXAMPLE = ROOT / "examples" / "voronoi.yaml"
 PIXEL = (5, 7)
 """(x, y from the top) of the pixel the broken double moves, in its green channel."""
-BOXES = [
-    {"x": 0, "y": 0, "width": 1, "depth": 1, "height": 2, "color": "#d95f02"},
-    {"x": 1.5, "y": 0.2, "width": 1, "depth": 1.5, "height": 1, "color": "#1b9e77"},
-]
+BOXES = TWO_BOXES
 EFFECTS = [{"type": "antialiasing"}, {"type": "ssao", "radius": 0.5, "samples_per_frame": 2}]
 
 

@@ -19,11 +19,10 @@ from mfpipe.errors import PipelineError
 from mfpipe.imageio import read_image
 from mfpipe.plan import make_plan
 from mfpipe.prepare import prepare_scene
-from tests.helpers import boxes_pipeline, require_available
+from tests.helpers import TWO_BOXES, boxes_pipeline, require_available
 
 BOXES = [
-    {"x": 0, "y": 0, "width": 1, "depth": 1, "height": 2, "color": "#d95f02"},
-    {"x": 1.5, "y": 0.2, "width": 1, "depth": 1.5, "height": 1, "color": "#1b9e77"},
+    *TWO_BOXES,
     {"x": 0.3, "y": 1.8, "width": 2, "depth": 0.8, "height": 0.5, "color": "#7570b3"},
 ]
 EFFECTS = [

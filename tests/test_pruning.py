@@ -15,12 +15,9 @@ from mfpipe.cli import main
 from mfpipe.contract import Plan
 from mfpipe.plan import make_plan
 from mfpipe.prepare import prepare_scene
-from tests.helpers import boxes_pipeline
+from tests.helpers import TWO_BOXES, boxes_pipeline
 
-BOXES = [
-    {"x": 0, "y": 0, "width": 1, "depth": 1, "height": 2, "color": "#d95f02"},
-    {"x": 1.5, "y": 0.2, "width": 1, "depth": 1.5, "height": 1, "color": "#1b9e77"},
-]
+BOXES = TWO_BOXES
 ALL = [
     {"type": "antialiasing"},
     {"type": "depth_of_field", "coc": 0.01},
