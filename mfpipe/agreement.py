@@ -83,7 +83,7 @@ def compare_images(frame: int, a: np.ndarray, b: np.ndarray, tolerance: Agreemen
         share_over=share,
         worst=(int(x), int(y), CHANNELS[c]),
         values=(float(a[y, x, c]), float(b[y, x, c])),
-        passed=share <= tolerance.max_share and mean <= tolerance.mean_abs,
+        passed=tolerance.within(share, mean),
     )
 
 

@@ -71,8 +71,7 @@ class Comparison:
 
     def pair_passed(self, m: PairMetrics) -> bool:
         """Whether one pair's metrics are within the pipeline's agreement tolerance."""
-        tol = self.pipeline.agreement
-        return m.share_over <= tol.max_share and m.mean_abs <= tol.mean_abs
+        return self.pipeline.agreement.within(m.share_over, m.mean_abs)
 
     @property
     def passed(self) -> bool:

@@ -89,6 +89,11 @@ class Agreement(Strict):
         "ignored otherwise).",
     )
 
+    def within(self, share_over: float, mean_abs: float) -> bool:
+        """Whether two images with these figures agree: share of differing pixels and mean
+        absolute difference both at most their tolerance (mfpipe compare and checks in a run)."""
+        return share_over <= self.max_share and mean_abs <= self.mean_abs
+
 
 class Convergence(Strict):
     """When `frames: auto` stops: the first check at which the error estimated from the frames
