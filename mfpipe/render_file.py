@@ -13,10 +13,8 @@ from __future__ import annotations
 import hashlib
 import signal
 import sys
-import threading
 import time
 from pathlib import Path
-from types import FrameType, TracebackType
 
 import numpy as np
 
@@ -25,8 +23,8 @@ from mfpipe.imageio import check_output, write_image
 from mfpipe.profile import table as profile_table
 from mfpipe.scheduler import Renderer, run_metadata, with_overrides
 from mfpipe.schemas import Pipeline
+from mfpipe.stop_signals import Interrupted, StopRequests
 
-STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
 PROGRESS_EVERY = 1.0
 """Seconds between progress lines when stderr is not a terminal."""
 
@@ -58,53 +56,6 @@ def strip(images: list[np.ndarray], gap: int = 4) -> np.ndarray:
     for image in images:
         parts.extend([image, spacer])
     return np.concatenate(parts[:-1], axis=1)
-
-
-class Interrupted(BaseException):
-    """A stop signal that could not wait for the end of a frame (a second one, or in set-up)."""
-
-    def __init__(self, signum: int) -> None:
-        self.signum = signum
-        super().__init__(signal.Signals(signum).name)
-
-    @property
-    def exit_code(self) -> int:
-        """128 + the signal number, as a shell reports a process the signal ended."""
-        return 128 + self.signum
-
-
-class StopRequests:
-    """SIGINT and SIGTERM handlers for one render, restored on exit.
-
-    While `deferred` is set (the accumulation loop), the first signal is only recorded in
-    `signum`, so the loop ends after a whole frame and the file holds exactly `frame` frames;
-    otherwise, or at a second signal, Interrupted is raised at once. Installed only in the main
-    thread (the only one Python delivers signals to).
-    """
-
-    def __init__(self) -> None:
-        self.signum: int | None = None
-        self.deferred = False
-        self._previous: dict[int, object] = {}
-
-    def __enter__(self) -> StopRequests:
-        if threading.current_thread() is threading.main_thread():
-            for signum in STOP_SIGNALS:
-                self._previous[signum] = signal.signal(signum, self._handle)
-        return self
-
-    def __exit__(
-        self, kind: type[BaseException] | None, exc: BaseException | None, tb: TracebackType | None
-    ) -> None:
-        for signum, handler in self._previous.items():
-            signal.signal(signum, handler)  # type: ignore[arg-type]
-
-    def _handle(self, signum: int, frame: FrameType | None) -> None:
-        """Record the first signal while deferred; otherwise stop at once."""
-        if self.deferred and self.signum is None:
-            self.signum = signum
-            return
-        raise Interrupted(signum)
 
 
 class Progress:

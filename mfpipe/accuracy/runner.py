@@ -21,8 +21,8 @@ from pathlib import Path
 
 from mfpipe.accuracy.jobs import Job, Reference, make_reference, run_job
 from mfpipe.imageio import atomic_path
-from mfpipe.render_file import Interrupted as StoppedAtOnce
-from mfpipe.render_file import StopRequests
+from mfpipe.stop_signals import Interrupted as StoppedAtOnce
+from mfpipe.stop_signals import StopRequests
 
 
 class Interrupted(Exception):
