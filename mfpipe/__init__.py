@@ -14,6 +14,15 @@ from mfpipe.loader import load
 from mfpipe.scheduler import Renderer
 from mfpipe.srgb import to_srgb
 
+
+def __getattr__(name: str) -> object:
+    """mfpipe.show, imported on first use: `import mfpipe` need not load the web server."""
+    if name == "show":
+        from mfpipe.viewer.notebook import show
+
+        return show
+    raise AttributeError(f"module 'mfpipe' has no attribute {name!r}")
+
 __all__ = [
     "BackendUnavailable",
     "MfpipeError",
@@ -27,5 +36,6 @@ __all__ = [
     "load",
     "progressive",
     "render",
+    "show",
     "to_srgb",
 ]
