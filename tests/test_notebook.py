@@ -16,6 +16,7 @@ import io
 import json
 import multiprocessing
 import re
+import shutil
 import socket
 import sys
 import threading
@@ -33,10 +34,11 @@ import pytest
 from IPython.core.formatters import DisplayFormatter
 from nbclient import NotebookClient
 from PIL import Image
+from playwright import sync_api as playwright
 
 import mfpipe
 from mfpipe.viewer.view import render_thread
-from tests.helpers import TWO_BOXES, boxes_pipeline
+from tests.helpers import TWO_BOXES, boxes_pipeline, require_available, unavailable
 
 FRAMES = 4
 PIPELINE = boxes_pipeline(
@@ -153,6 +155,73 @@ def probe_stop(backend: str) -> dict[str, Any]:
         second.stop()
 
 
+def probe_after_main_thread_render() -> str:
+    """In a fresh process: render with moderngl on the main thread, then show with moderngl;
+    the error show raises (none: '')."""
+    mfpipe.render(PIPELINE, "moderngl")
+    try:
+        mfpipe.show(PIPELINE, "moderngl").stop()
+    except mfpipe.BackendUnavailable as exc:
+        return str(exc)
+    return ""
+
+
+def test_show_after_moderngl_rendered_elsewhere_says_why() -> None:
+    """moderngl used on the main thread first (mfpipe.render in a kernel): show's error says
+    that its context stays on that thread and what to do, not a driver limit of 0."""
+    require_available("moderngl")
+    with ProcessPoolExecutor(1, mp_context=multiprocessing.get_context("spawn")) as pool:
+        error = pool.submit(probe_after_main_thread_render).result(timeout=180)
+    assert "another thread" in error and "backend='warp'" in error
+
+
+_KEPT: list[Any] = []
+"""In the fresh process: the shows that start_show keeps until stop_kept."""
+
+
+def start_show(backend: str) -> str:
+    """In the fresh process: show PIPELINE and keep it running; its HTML."""
+    _KEPT.append(mfpipe.show(PIPELINE, backend))
+    return _KEPT[-1]._repr_html_()
+
+
+def stop_kept() -> None:
+    """In the fresh process: stop the shows start_show kept."""
+    while _KEPT:
+        _KEPT.pop().stop()
+
+
+def test_iframe_refines_in_a_browser(
+    fresh: ProcessPoolExecutor, backend: str, tmp_path: Path
+) -> None:
+    """The HTML a notebook puts in its output, opened in headless system Chromium: the framed
+    page connects and refines to frame n at the image's size (look at tmp_path/notebook.png)."""
+    browser_path = shutil.which("chromium") or shutil.which("chromium-browser")
+    if browser_path is None:
+        unavailable("no system Chromium (apt-get install chromium)")
+    output = fresh.submit(start_show, backend).result(timeout=180)
+    try:
+        notebook = tmp_path / "notebook.html"
+        notebook.write_text(f"<!doctype html><html><body>{output}</body></html>")
+        with playwright.sync_playwright() as p:
+            browser = p.chromium.launch(executable_path=browser_path, headless=True)
+            try:
+                page = browser.new_page(viewport={"width": 600, "height": 300})
+                page.goto(notebook.as_uri())
+                framed = page.frame_locator("iframe")
+                framed.locator("#image").wait_for(timeout=60_000)
+                inner = page.frames[1]
+                inner.wait_for_function(f"window.mfpipe.frame === {FRAMES}", timeout=60_000)
+                page.screenshot(path=tmp_path / "notebook.png")
+                box = framed.locator("#image").bounding_box()
+                assert box is not None and (box["width"], box["height"]) == (64, 48)
+                assert backend in framed.locator("#status").inner_text()
+            finally:
+                browser.close()
+    finally:
+        fresh.submit(stop_kept).result(timeout=60)
+
+
 def test_show_serves_the_page_behind_its_token_to_frame_n(
     fresh: ProcessPoolExecutor, backend: str
 ) -> None:
@@ -164,7 +233,7 @@ def test_show_serves_the_page_behind_its_token_to_frame_n(
     got = fresh.submit(probe_page, backend).result(timeout=180)
     src, width, height = IFRAME.search(got["html"]).groups()  # type: ignore[union-attr]
     assert html.unescape(src) == got["url"] and URL.fullmatch(got["url"])
-    assert (int(width), int(height)) == (max(64 + 24, 480), 48 + 140)
+    assert (int(width), int(height)) == (640, 48 + 140)
     assert got["formats"] == ["image/png", "text/html", "text/plain"]
     assert got["codes"] == [200, 403, 403]
     metas = got["metas"]
