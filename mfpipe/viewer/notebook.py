@@ -46,7 +46,7 @@ PAGE_MARGIN = (24, 140)
 """Pixels the iframe adds to the image's width and height: the status and error lines above
 it, and a scroll bar's room beside it."""
 MIN_WIDTH = 640
-"""The iframe's least width: the status line (frame i of n, ms, backend) on one line."""
+"""The iframe's least width: room for the status line (frame i of n, ms, backend, device)."""
 FIRST_FRAME_S = 120.0
 """Longest wait for frame 1 after the renderer opened (a stuck backend: an error, not a hang)."""
 
@@ -66,8 +66,14 @@ def server_loop() -> asyncio.AbstractEventLoop:
 
 
 def on_loop(coroutine: Coroutine[Any, Any, T]) -> T:
-    """Run coroutine on the servers' loop and wait for its result here."""
-    return asyncio.run_coroutine_threadsafe(coroutine, server_loop()).result()
+    """Run coroutine on the servers' loop and wait for its result here; interrupted (the
+    kernel's stop button), it is cancelled there too, so no half-started server stays."""
+    future = asyncio.run_coroutine_threadsafe(coroutine, server_loop())
+    try:
+        return future.result()
+    except BaseException:
+        future.cancel()
+        raise
 
 
 @dataclass
@@ -158,7 +164,6 @@ def show(
     """Serve the interactive view of pipeline on this machine and return it for display: the
     page in an iframe (HTML frontends) or the current image (PNG); stop() ends it."""
     loaded = load(pipeline)
-    shown_size = size or loaded.output.size
 
     async def start() -> tuple[View, web.AppRunner, str]:
         view = View(loaded, backend, size=size)  # its asyncio.Event belongs to this loop
@@ -177,4 +182,6 @@ def show(
             ) from exc
 
     view, runner, url = on_loop(start())
-    return Shown(url, (int(shown_size[0]), int(shown_size[1])), view, runner)
+    assert view.renderer is not None
+    width, height = view.renderer.plan.size
+    return Shown(url, (width, height), view, runner)
