@@ -27,7 +27,7 @@ import sys
 import threading
 import time
 from collections.abc import Coroutine
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any, TypeVar
 from urllib.parse import urlsplit
 
@@ -84,8 +84,8 @@ class Shown:
     url: str
     size: tuple[int, int]
     """The image's (width, height) in pixels."""
-    view: View
-    runner: web.AppRunner | None
+    view: View = field(repr=False)
+    runner: web.AppRunner | None = field(repr=False)
 
     @property
     def port(self) -> int:
