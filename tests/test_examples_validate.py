@@ -14,11 +14,13 @@ from mfpipe.sources import DataWarning
 
 EXAMPLES = Path(__file__).parent.parent / "examples"
 OBJECTS = {
+    "airports": 290,
     "montreal": 58,
     "voronoi": 400,
     "bench_small": 96,
     "bench_medium": 6693,
     "bench_large": 22840,
+    "world": 177,
 }
 """Data objects each example must show (the software map's count follows the tree)."""
 NAMES = sorted(p.stem for p in EXAMPLES.glob("*.yaml"))
@@ -45,8 +47,17 @@ def test_example_scene_builds_from_the_committed_data(name: str) -> None:
         warnings.simplefilter("always", DataWarning)
         scene = prepare_scene(mfpipe.load(EXAMPLES / f"{name}.yaml").scene)
     notes = [str(w.message) for w in caught if w.category is DataWarning]
-    if name == "voronoi":
-        assert len(notes) == 1 and "8 of 400 values of 'price' are missing" in notes[0]
+    known = {
+        "voronoi": ["8 of 400 values of 'price' are missing"],  # prices on request
+        "airports": [
+            "distorts shapes by up to 22.5° over the data",  # 70° from Palau to the centre
+            "3 of 290 values of 'state' are missing",  # Palau, Yap, Tinian
+        ],
+        "world": ["repaired 2 invalid polygons"],  # Sudan and Mozambique in Natural Earth 1:110m
+    }
+    if name in known:
+        assert len(notes) == len(known[name])
+        assert all(text in note for text, note in zip(known[name], notes, strict=True))
     elif name != "software_map":  # a live folder may hold empty files (noted)
         assert notes == []
     assert scene.objects == OBJECTS.get(name, scene.objects) > 0
@@ -63,7 +74,9 @@ def test_apartments_script_reproduces_the_committed_csv(tmp_path: Path) -> None:
     assert (tmp_path / "apartments.csv").read_bytes() == committed
 
 
-@pytest.mark.parametrize("name", ["montreal", "software_map", "voronoi", "bench_small"])
+@pytest.mark.parametrize(
+    "name", ["montreal", "software_map", "voronoi", "bench_small", "world", "airports"]
+)
 def test_example_renders(name: str, backend: str) -> None:
     """A small, short render of the example shows its scene (not just background)."""
     with warnings.catch_warnings():

@@ -273,11 +273,13 @@ def test_csv_and_json_trees_give_the_same_map(tmp_path: Path) -> None:
     assert np.array_equal(from_csv.positions, from_json.positions)
 
 
-def test_negative_area_is_an_error(tmp_path: Path) -> None:
-    write_csv(tmp_path / "t.csv", "path,size\na,1\nb,-2")
-    spec = {"type": "treemap", "source": {"type": "csv", "path": "t.csv"}}
-    with pytest.raises(SceneError, match="'size' is negative at row 2"):
-        build(spec, tmp_path)
+def test_negative_area_is_noted_and_not_drawn(tmp_path: Path) -> None:
+    """A negative area is counted in a note (naming its row) and gets no box, as a missing one."""
+    write_csv(tmp_path / "t.csv", "path,size\na,1\nb,-2\nc,3")
+    spec = {"type": "treemap", "source": {"type": "csv", "path": "t.csv"}, "level_height": 0.0}
+    with pytest.warns(DataWarning, match=r"1 of 3 leaves have a negative area field 'size' "
+                      r"\(the first at row 2"):  # fmt: skip
+        assert build(spec, tmp_path).objects == 2
 
 
 # --- Voronoi maps -----------------------------------------------------------------------------

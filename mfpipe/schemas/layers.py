@@ -248,9 +248,11 @@ ColorSpec = Annotated[
 class DirectoryTree(Strict):
     """A folder on disk; each file is a leaf with fields path, name, extension, size, lines, depth.
 
-    size is in bytes, lines counts newline bytes (read only when a mapping uses it), extension is
-    lower-case without the dot ('(none)' for none). Unreadable entries and (when following links)
-    symbolic-link loops are skipped and counted in a data note.
+    size is in bytes, lines counts newline bytes of text files (read only when a mapping uses
+    it; a file with a NUL byte in its first 8000 bytes is binary, as git decides, and has no lines:
+    missing, counted in a data note), extension is lower-case without the dot ('(none)' for
+    none). Unreadable entries and (when following links) symbolic-link loops are skipped and
+    counted in a data note.
     """
 
     type: Literal["directory"] = "directory"
@@ -289,6 +291,35 @@ TreeSource = Annotated[DirectoryTree | CsvTree | JsonTree, Field(discriminator="
 """Where a treemap's hierarchy comes from."""
 
 
+class TableJoin(Strict):
+    """Fields joined to a layer's features (polygons, points or leaves) from a table on a key;
+    keys are compared as stripped text, a key twice in the table is an error, and features
+    without a row are counted in a data note."""
+
+    path: InputFile = Field(
+        description="Table relative to the pipeline: CSV (UTF-8, header row), TSV (.tsv, "
+        ".tab) or Parquet (.parquet, .pq)."
+    )
+    column: str = Field(description="Key column of the table.")
+    property: str | None = Field(
+        None,
+        description="Field of the features (a property, a point column, a leaf field such as "
+        "path or name) matched against the key; default: same as column.",
+    )
+
+
+class AreaMapping(Strict):
+    """A leaf's footprint from a numeric field after a scale, so one huge leaf cannot crowd out
+    the others: linear (proportional), sqrt, or log: log10(1 + value), which gives a leaf of
+    value 0 (an empty file) no area, like linear, and stays finite at any size. Missing and
+    negative values get no area and are counted in a data note."""
+
+    field: str = Field(description="Name of the numeric data field.")
+    scale: Scale = Field(
+        "linear", description="linear, sqrt, or log (log10(1 + value)) of the field."
+    )
+
+
 class TreemapLayer(Strict):
     """A hierarchy as nested rectangles: leaves are boxes, groups thin plinths under them."""
 
@@ -299,8 +330,13 @@ class TreemapLayer(Strict):
         description="squarified (Bruls et al. 2000: near-square cells) or slice_and_dice "
         "(alternating x and y splits per level, keeps the order).",
     )
-    area: str | None = Field(
-        "size", description="Numeric field proportional to a leaf's footprint; null: equal areas."
+    area: str | AreaMapping | None = Field(
+        "size",
+        description="A leaf's footprint: a numeric field (footprint proportional to it), "
+        "{field, scale}, or null (equal areas).",
+    )
+    join: TableJoin | None = Field(
+        None, description="More leaf fields from a table, joined on a key (e.g. path or name)."
     )
     height: HeightSpec = Field(1.0, description="Leaf height: world units, or a mapping.")
     color: ColorSpec = Field((0.25, 0.5, 0.75), description="Leaf colour: sRGB, or a mapping.")
@@ -395,25 +431,15 @@ class VoronoiLayer(Strict):
     base: float = Field(0.0, description="Elevation of the cells' bottoms, world units.")
     height: HeightSpec = Field(1.0, description="Cell height: world units, or a mapping.")
     color: ColorSpec = Field((0.25, 0.5, 0.75), description="Cell colour: sRGB, or a mapping.")
+    join: TableJoin | None = Field(
+        None, description="More point fields from a table, joined on a key (a point column)."
+    )
 
     @model_validator(mode="after")
     def _projection(self) -> VoronoiLayer:
         if self.projection == "transverse_mercator":
             raise ValueError("transverse_mercator is kept for extrude layers only; use auto")
         return self
-
-
-class TableJoin(Strict):
-    """Fields joined to features from a table on a key."""
-
-    path: InputFile = Field(
-        description="Table relative to the pipeline: CSV (UTF-8, header row), TSV (.tsv, "
-        ".tab) or Parquet (.parquet, .pq)."
-    )
-    column: str = Field(description="Key column of the CSV.")
-    property: str | None = Field(
-        None, description="Feature property matched against the key; default: same as column."
-    )
 
 
 class ExtrudeLayer(Strict):

@@ -11,13 +11,14 @@ import shapely
 from pyproj import CRS
 
 from mfpipe.errors import SceneError, about_field
-from mfpipe.schemas.layers import ExtrudeLayer, TableJoin
+from mfpipe.schemas.layers import ExtrudeLayer
 from mfpipe.sources.geo import transverse_mercator
+from mfpipe.sources.joins import join_table, read_keyed
 from mfpipe.sources.mapping import colors, heights
 from mfpipe.sources.notes import note
 from mfpipe.sources.prisms import prism_triangles
 from mfpipe.sources.projection import LONLAT, Request, project, to_lonlat
-from mfpipe.sources.tabular import from_records, read_table
+from mfpipe.sources.tabular import from_records
 from mfpipe.sources.triangles import Triangles
 from mfpipe.sources.vector import Polygons, read_polygons
 
@@ -36,9 +37,15 @@ def _source_crs(polygons: Polygons) -> CRS:
     return polygons.crs if polygons.crs is not None else LONLAT
 
 
+DEGREE_SLACK = 1e-9
+"""Degrees that a coordinate may lie beyond ±180° or ±90°: Natural Earth's 1:110m Russia
+reaches 180.00000000000006 (rounding in the data set), which is still the antimeridian."""
+
+
 def _degrees(path: Path, coords: np.ndarray) -> None:
-    """Require longitude/latitude degrees (|x| <= 180, |y| <= 90)."""
-    if (np.abs(coords[:, 0]) > 180.0).any() or (np.abs(coords[:, 1]) > 90.0).any():
+    """Require longitude/latitude degrees (|x| <= 180, |y| <= 90, up to DEGREE_SLACK)."""
+    bound = np.array([180.0, 90.0]) + DEGREE_SLACK
+    if (np.abs(coords) > bound).any():
         raise SceneError(
             f"{path}: coordinates are not longitude/latitude degrees (x spans "
             f"{coords[:, 0].min():.6g}..{coords[:, 0].max():.6g}); if they are metres already, "
@@ -96,50 +103,6 @@ def _repaired(path: Path, geometries: np.ndarray, numbers: list[int]) -> np.ndar
     return out
 
 
-def _join(join: TableJoin, records: list[dict], source: str) -> list[dict]:
-    """Records with the table's columns added where the feature's key matches a row's."""
-    with about_field("join", "path"):
-        table = read_table(join.path)
-    key = join.property or join.column
-    with about_field("join", "column"):
-        keys = [str(k).strip() for k in table.column(join.column)]
-    rows: dict[str, int] = {}
-    for i, value in enumerate(keys):
-        if value in rows:
-            raise SceneError(
-                f"{join.path}: key {value!r} of column {join.column!r} appears "
-                f"twice ({table.row_name(rows[value])} and {table.row_name(i)})",
-                ("join", "column"),
-            )
-        rows[value] = i
-    if not any(key in record for record in records):
-        fields = ", ".join(sorted({k for r in records for k in r})) or "none"
-        raise SceneError(
-            f"{source}: no feature property {key!r} to join on; the properties are: {fields}",
-            ("join", "property" if join.property else "column"),
-        )
-    matched = [rows.get(str(record.get(key, "")).strip()) for record in records]
-    unmatched = [str(r.get(key)) for r, m in zip(records, matched, strict=True) if m is None]
-    if unmatched:
-        shown = ", ".join(map(repr, unmatched[:3])) + (", ..." if len(unmatched) > 3 else "")
-        note(
-            f"{source}: {len(unmatched)} of {len(records)} features have no row in {join.path} "
-            f"({key} {shown})"
-        )
-    unused = sorted(set(rows) - {keys[m] for m in matched if m is not None})
-    if unused:
-        shown = ", ".join(map(repr, unused[:3])) + (", ..." if len(unused) > 3 else "")
-        note(
-            f"{join.path}: {len(unused)} rows match no feature of {source} ({join.column} {shown})"
-        )
-    blank = dict.fromkeys(table.columns)
-    return [
-        record
-        | ({name: cells[m] for name, cells in table.columns.items()} if m is not None else blank)
-        for record, m in zip(records, matched, strict=True)
-    ]
-
-
 def read_extrusion(layer: ExtrudeLayer) -> Extrusion:
     """An extrude layer's features, read from its file."""
     polygons = read_polygons(layer.path, layer.layer)
@@ -154,10 +117,9 @@ def extrusion_triangles(layer: ExtrudeLayer, extrusion: Extrusion, target: CRS |
     source = str(layer.path)
     polygons = extrusion.polygons
     geometries = _repaired(layer.path, _project(layer, polygons, target), polygons.numbers)
-    records = polygons.records
+    table = from_records(source, polygons.records, lambda i: f"feature {polygons.numbers[i]}")
     if layer.join is not None:
-        records = _join(layer.join, records, source)
-    table = from_records(source, records, lambda i: f"feature {polygons.numbers[i]}")
+        table = join_table(layer.join, read_keyed(layer.join), table, ("feature", "features"))
     with about_field("height", "field"):
         height = heights(layer.height, table)
     with about_field("color", "field"):

@@ -57,10 +57,19 @@ def from_paths(paths: list[tuple[str, ...]], table: Table) -> Tree:
     return Tree(np.asarray(parent, np.int64), names, leaves, table)
 
 
-def _count_lines(path: str) -> int:
-    """Newline bytes in a file, read in 1 MiB chunks."""
+BINARY_PROBE = 8000
+"""Bytes at a file's start searched for a NUL byte: with one, the file is binary and has no
+lines (git's test: buffer_is_binary in xdiff-interface.c reads FIRST_FEW_BYTES = 8000)."""
+
+
+def _count_lines(path: str) -> int | None:
+    """Newline bytes in a text file, read in 1 MiB chunks; None for a binary file."""
     with open(path, "rb") as handle:
-        return sum(chunk.count(b"\n") for chunk in iter(lambda: handle.read(1 << 20), b""))
+        head = handle.read(BINARY_PROBE)
+        if b"\0" in head:
+            return None
+        rest = iter(lambda: handle.read(1 << 20), b"")
+        return head.count(b"\n") + sum(chunk.count(b"\n") for chunk in rest)
 
 
 def _walk_directory(source: DirectoryTree, need_lines: bool) -> Tree:
@@ -68,6 +77,7 @@ def _walk_directory(source: DirectoryTree, need_lines: bool) -> Tree:
     paths: list[tuple[str, ...]] = []
     records: list[dict] = []
     skipped = {"unreadable": 0, "links": 0, "visited": 0, "special": 0}
+    binary = 0
     root = source.path
     try:
         info = root.stat()
@@ -108,6 +118,8 @@ def _walk_directory(source: DirectoryTree, need_lines: bool) -> Tree:
                 elif entry.is_file(follow_symlinks=follow):
                     size = entry.stat(follow_symlinks=follow).st_size
                     lines = _count_lines(entry.path) if need_lines else None
+                    if need_lines and lines is None:
+                        binary += 1
                     records.append(
                         {
                             "path": "/".join((*parts, entry.name)),
@@ -131,6 +143,11 @@ def _walk_directory(source: DirectoryTree, need_lines: bool) -> Tree:
             except OSError:
                 skipped["unreadable"] += 1
     _note_skipped(root, skipped)
+    if binary:
+        note(
+            f"{root}: {binary} of {len(records)} files are binary (a NUL byte in their first "
+            f"{BINARY_PROBE} bytes) and have no lines (missing)"
+        )
     if not records:
         raise SceneError(
             f"{root}: the folder holds no files to map (after excluding "

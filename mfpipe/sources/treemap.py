@@ -5,9 +5,10 @@ from __future__ import annotations
 import numpy as np
 
 from mfpipe.errors import SceneError, about_field
-from mfpipe.schemas.layers import TreemapLayer
+from mfpipe.schemas.layers import AreaMapping, TreemapLayer
 from mfpipe.sources.boxes import box_triangles
 from mfpipe.sources.hierarchy import read_tree
+from mfpipe.sources.joins import join_table, read_keyed
 from mfpipe.sources.layout import layout_tree, summed
 from mfpipe.sources.mapping import colors, heights
 from mfpipe.sources.notes import note
@@ -16,24 +17,41 @@ from mfpipe.sources.triangles import Triangles
 from mfpipe.srgb import srgb_to_linear
 
 
-def _leaf_areas(layer: TreemapLayer, table: Table) -> np.ndarray:
-    """(L,) relative leaf areas; missing ones are 0 (not drawn, noted), negative ones an error.
+def _area(layer: TreemapLayer) -> tuple[AreaMapping | None, tuple[str, ...]]:
+    """The layer's area as a mapping (a bare field name is a linear one; None: equal areas) and
+    the layer field that names its data field, for errors."""
+    if isinstance(layer.area, str):
+        return AreaMapping(field=layer.area), ("area",)
+    return layer.area, ("area", "field")
+
+
+def _leaf_areas(
+    area: AreaMapping | None, where: tuple[str, ...], table: Table
+) -> tuple[np.ndarray, int]:
+    """(L,) relative leaf areas after the area's scale, and how many were negative; missing and
+    negative values are 0 (not drawn; the negative ones noted here, the missing ones with the
+    zeros by the caller).
 
     Areas are relative, so they are divided by the largest: sums over groups then stay finite
     however large the field's values (two leaves of 1e308 would overflow float64)."""
-    if layer.area is None:
-        return np.ones(table.rows)
-    with about_field("area"):
-        areas = table.numbers(layer.area)  # finite or NaN: infinite cells are SceneErrors
-    negative = np.flatnonzero(areas < 0.0)
-    if len(negative):
-        where = table.row_name(int(negative[0]))
-        raise SceneError(
-            f"{table.source}: area field {layer.area!r} is negative at {where}", ("area",)
+    if area is None:
+        return np.ones(table.rows), 0
+    with about_field(*where):
+        values = table.numbers(area.field)  # finite or NaN: infinite cells are SceneErrors
+    negative = values < 0.0
+    if negative.any():
+        first = table.row_name(int(np.flatnonzero(negative)[0]))
+        note(
+            f"{table.source}: {int(negative.sum())} of {table.rows} leaves have a negative area "
+            f"field {area.field!r} (the first at {first}) and are not drawn"
         )
-    areas = np.nan_to_num(areas, nan=0.0)
-    largest = float(areas.max()) if len(areas) else 0.0
-    return areas / largest if largest > 0.0 else areas
+    values = np.where(negative | np.isnan(values), 0.0, values)
+    if area.scale == "sqrt":
+        values = np.sqrt(values)
+    elif area.scale == "log":
+        values = np.log1p(values) / np.log(10.0)
+    largest = float(values.max()) if len(values) else 0.0
+    return (values / largest if largest > 0.0 else values), int(negative.sum())
 
 
 def _tree_depths(parent: np.ndarray) -> np.ndarray:
@@ -46,19 +64,30 @@ def _tree_depths(parent: np.ndarray) -> np.ndarray:
 
 def treemap_layer(layer: TreemapLayer) -> Triangles:
     """The triangles of a `treemap` layer: a box per leaf with space, a plinth per group."""
+    area, area_where = _area(layer)
     used = [
-        (layer.area, ("area",)),
+        (area.field if area is not None else None, area_where),
         (getattr(layer.height, "field", None), ("height", "field")),
         (getattr(layer.color, "field", None), ("color", "field")),
     ]
+    join = layer.join
+    keyed = read_keyed(join) if join is not None else None
+    if join is not None and keyed is not None:  # the table's fields are not the source's
+        used = [(name, where) for name, where in used if name not in keyed.table.columns]
+        used.append(
+            (join.property or join.column, ("join", "property" if join.property else "column"))
+        )
     fields = {name: field for name, field in reversed(used) if isinstance(name, str)}
     with about_field("source"):
         tree = read_tree(layer.source, fields)
     table = tree.table
-    areas = _leaf_areas(layer, table)
+    if join is not None and keyed is not None:
+        table = join_table(join, keyed, table, ("leaf", "leaves"))
+    areas, negative = _leaf_areas(area, area_where, table)
+    named = repr(area.field) if area is not None else "None"
     if not (areas > 0.0).any():
         raise SceneError(
-            f"{table.source}: every leaf has zero or missing area {layer.area!r}", ("area",)
+            f"{table.source}: every leaf has zero, negative or missing area {named}", area_where
         )
     x, y = layer.origin
     rect = np.array([x, y, x + layer.size[0], y + layer.size[1]])
@@ -66,11 +95,11 @@ def treemap_layer(layer: TreemapLayer) -> Triangles:
     footprint = rects[:, 2:] - rects[:, :2]
     drawn = ~np.isnan(rects[:, 0]) & (footprint > 0.0).all(axis=1)
     leaf_drawn = drawn[tree.leaves]
-    missing = int((areas <= 0.0).sum())  # zero, missing, or too small beside the largest
+    missing = int((areas <= 0.0).sum()) - negative  # zero, missing, or tiny beside the largest
     if missing:
         note(
             f"{table.source}: {missing} of {len(areas)} leaves have zero or missing area "
-            f"{layer.area!r} and are not drawn"
+            f"{named} and are not drawn"
         )
     squeezed = np.flatnonzero(~leaf_drawn & (areas > 0.0))
     if len(squeezed):

@@ -12,6 +12,7 @@ from scipy.spatial import QhullError, Voronoi
 
 from mfpipe.errors import SceneError, about_field
 from mfpipe.schemas.layers import CsvPoints, PointSource, VectorFile, VoronoiLayer
+from mfpipe.sources.joins import join_table, read_keyed
 from mfpipe.sources.mapping import colors, heights
 from mfpipe.sources.notes import note
 from mfpipe.sources.prisms import prism_triangles
@@ -197,6 +198,8 @@ class Scatter:
 def read_scatter(layer: VoronoiLayer) -> Scatter:
     """A Voronoi layer's points (lon/lat ones checked for range) and given boundary."""
     xy, table = _points(layer.points)
+    if layer.join is not None:
+        table = join_table(layer.join, read_keyed(layer.join), table, ("point", "points"))
     crs = _points_crs(layer.points)
     if crs is not None and crs.is_geographic and layer.projection != "none":
         _check_degrees(xy, table, layer.points)
