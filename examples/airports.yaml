@@ -1,6 +1,8 @@
 # The 290 airports of Alaska, Hawaii and the US Pacific territories (vega_datasets' airports.csv,
 # public domain data from ourairports.com; subset and sign fixes in data/SOURCES.md) as Voronoi
-# cells, coloured by state (grey: the three airports without one, in Palau, Yap and Tinian).
+# cells within 250 km of an airport (data/airports-pacific-reach.geojson, written by
+# data/make_airport_reach.py), coloured by state (grey: the three airports without one, in
+# Palau, Yap and Tinian).
 # The points run from Palau (134.5°E) across ±180° to the Alaska panhandle (130°W):
 # projection auto centres a Lambert azimuthal equal-area map on the circular mean of their
 # longitudes, so the map is one piece of the Pacific, not two halves of the world.
@@ -13,8 +15,10 @@ scene:
         x: longitude
         y: latitude
       projection: auto
-      margin: 0.03
-      height: 60000
+      boundary:
+        path: data/airports-pacific-reach.geojson
+      gap: 3000
+      height: 40000
       color:
         field: state
         colormap: categorical
@@ -26,7 +30,7 @@ scene:
   camera:
     fov: 30
     azimuth: -90
-    elevation: 55
+    elevation: 60
 effects:
   - type: antialiasing
   - type: ssao

@@ -49,10 +49,7 @@ def test_example_scene_builds_from_the_committed_data(name: str) -> None:
     notes = [str(w.message) for w in caught if w.category is DataWarning]
     known = {
         "voronoi": ["8 of 400 values of 'price' are missing"],  # prices on request
-        "airports": [
-            "distorts shapes by up to 22.5° over the data",  # 70° from Palau to the centre
-            "3 of 290 values of 'state' are missing",  # Palau, Yap, Tinian
-        ],
+        "airports": ["3 of 290 values of 'state' are missing"],  # Palau, Yap, Tinian
         "world": ["repaired 2 invalid polygons"],  # Sudan and Mozambique in Natural Earth 1:110m
     }
     if name in known:
@@ -72,6 +69,18 @@ def test_apartments_script_reproduces_the_committed_csv(tmp_path: Path) -> None:
     module.main(tmp_path / "apartments.csv")
     committed = (EXAMPLES / "data" / "apartments.csv").read_bytes()
     assert (tmp_path / "apartments.csv").read_bytes() == committed
+
+
+def test_airport_reach_script_reproduces_the_committed_boundary(tmp_path: Path) -> None:
+    import importlib.util
+
+    script = EXAMPLES / "data" / "make_airport_reach.py"
+    spec = importlib.util.spec_from_file_location("reach", script)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    module.main(path=tmp_path / "reach.geojson")
+    committed = (EXAMPLES / "data" / "airports-pacific-reach.geojson").read_bytes()
+    assert (tmp_path / "reach.geojson").read_bytes() == committed
 
 
 @pytest.mark.parametrize(

@@ -4,6 +4,7 @@ joins for voronoi and treemap layers; treemap area scales; lines only for text f
 
 from __future__ import annotations
 
+import json
 import warnings
 from pathlib import Path
 
@@ -13,7 +14,7 @@ import shapely
 from pydantic import TypeAdapter
 from pyproj import Transformer
 
-from mfpipe import SceneError, render
+from mfpipe import SceneError, load, render
 from mfpipe.loader import validate
 from mfpipe.prepare import face_normals
 from mfpipe.schemas.layers import Layer
@@ -101,8 +102,6 @@ FIJI_LIKE = [  # islands at 179°E and 179°W, and one drawn across ±180° unsp
 
 def write_fiji(path: Path) -> Path:
     """The Fiji-like islands as a GeoJSON file."""
-    import json
-
     features = [
         {"type": "Feature", "properties": {"n": k}, "geometry": json.loads(shapely.to_geojson(g))}
         for k, g in enumerate(FIJI_LIKE)
@@ -223,7 +222,7 @@ def big_file_share(tmp_path: Path, area: object) -> float:
     [
         ("size", 0.99, 1.0),  # the old form: linear
         ({"field": "size"}, 0.99, 1.0),
-        ({"field": "size", "scale": "sqrt"}, 0.85, 0.9),  # 17 321 / (17 321 + 20 * 100)
+        ({"field": "size", "scale": "sqrt"}, 0.89, 0.9),  # 17 321 / (17 321 + 20 * 100)
         ({"field": "size", "scale": "log"}, 0.09, 0.1),  # 8.48 / (8.48 + 20 * 4.0)
     ],
 )
@@ -263,3 +262,16 @@ def test_lines_are_counted_in_text_files_only(tmp_path: Path) -> None:
     assert "1 of 3 files are binary (a NUL byte in their first 8000 bytes)" in notes
     shares = np.array([4, 4000]) / 4004  # two faces per top
     assert sorted(top_areas(tri)) == pytest.approx(np.repeat(5000 * shares, 2))
+
+
+def test_pacific_airports_make_one_map_across_the_antimeridian() -> None:
+    """The airports example (134.5°E across ±180° to 130°W, its boundary split at ±180°): one
+    map of about 9 000 km, not the world's 34 000, and no face wider than a tenth of it."""
+    model = load(Path(__file__).parent.parent / "examples" / "airports.yaml").scene.layers[0]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", DataWarning)
+        tri = build_layer(model)
+    low, high = span(tri)
+    assert tri.objects == 290 and 8000e3 < high[0] - low[0] < 10000e3
+    corners = tri.positions[:, :, :2]
+    assert (np.ptp(corners[:, :, 0], axis=1) < 0.1 * (high[0] - low[0])).all()
