@@ -69,12 +69,14 @@ EDGE = {
 }
 """Small pipelines for each branch a rule takes (still effects, n = 1, orders and seeds)."""
 OLD_PLANS = {
+    "example:airports": "f0a7fe3e0ca6e113",
     "example:bench_large": "fe775c47f3eb980f",
     "example:bench_medium": "a2955b2e8cb40e8f",
     "example:bench_small": "33c9589cac3a4a32",
     "example:montreal": "a4ac4e86d290ab70",
-    "example:software_map": "7afe853435e71647",
+    "example:software_map": "e09663a818222d1c",
     "example:voronoi": "5813ff1576335ccf",
+    "example:world": "8421a87d911deec3",
     "edge:nothing": "ad96a3b713f0c68f",
     "edge:coc_zero": "dcf63c499f0cd1ab",
     "edge:hard_light": "308b9ad597c70f5f",
@@ -86,7 +88,9 @@ OLD_PLANS = {
 }
 """digest() of each case's plan as planned by make_plan's isinstance chain (commit a792171), on
 this machine, then with the kernels centred and Poisson thrown on the torus (48de32b) and the
-shadow bias's slope term (edd90a1); `python -m tests.test_effect_rules` prints the current ones."""
+shadow bias's slope term (edd90a1); software_map again when examples/data took the world and
+airport files (its scene maps that folder), and airports and world added with them;
+`python -m tests.test_effect_rules` prints the current ones."""
 
 
 def edge_pipeline(name: str) -> dict:
