@@ -14,7 +14,7 @@ import shapely
 from pydantic import TypeAdapter
 from pyproj import Transformer
 
-from mfpipe import SceneError, load, render
+from mfpipe import PipelineError, SceneError, load, render
 from mfpipe.loader import validate
 from mfpipe.prepare import face_normals
 from mfpipe.schemas.layers import Layer
@@ -244,9 +244,13 @@ def test_log_area_gives_an_empty_file_no_area_and_counts_missing(tmp_path: Path)
 
 
 def test_bad_area_scale_is_a_one_line_schema_error() -> None:
-    with pytest.raises(ValueError, match=r"area\.AreaMapping\.scale"):
-        layer({"type": "treemap", "source": {"type": "csv", "path": __file__},
-               "area": {"field": "size", "scale": "cubic"}})  # fmt: skip
+    spec = {"type": "treemap", "source": {"type": "csv", "path": __file__},
+            "area": {"field": "size", "scale": "cubic"}}  # fmt: skip
+    with pytest.raises(PipelineError) as info:
+        load({"scene": {"layers": [spec]}})
+    assert info.value.issues == [
+        "scene.layers.0.area.scale: Input should be 'linear', 'sqrt' or 'log'"
+    ]
 
 
 def test_lines_are_counted_in_text_files_only(tmp_path: Path) -> None:

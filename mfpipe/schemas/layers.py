@@ -249,9 +249,9 @@ class DirectoryTree(Strict):
     """A folder on disk; each file is a leaf with fields path, name, extension, size, lines, depth.
 
     size is in bytes, lines counts newline bytes of text files (read only when a mapping uses
-    it; a file with a NUL byte in its first 8000 bytes is binary, as git decides, and has no lines:
-    missing, counted in a data note), extension is lower-case without the dot ('(none)' for
-    none). Unreadable entries and (when following links) symbolic-link loops are skipped and
+    it; a file with a NUL byte in its first 8000 bytes is binary, as git decides, and has no
+    lines: missing, counted in a data note), extension is lower-case without the dot ('(none)'
+    for none). Unreadable entries and (when following links) symbolic-link loops are skipped and
     counted in a data note.
     """
 
@@ -320,6 +320,13 @@ class AreaMapping(Strict):
     )
 
 
+AreaSpec = Annotated[
+    Annotated[str, Tag("Field")] | Annotated[AreaMapping, Tag("Mapping")],
+    Discriminator(lambda v: "Mapping" if isinstance(v, dict | AreaMapping) else "Field"),
+]
+"""A treemap's area: a field name (linear) or a mapping with a scale."""
+
+
 class TreemapLayer(Strict):
     """A hierarchy as nested rectangles: leaves are boxes, groups thin plinths under them."""
 
@@ -330,7 +337,7 @@ class TreemapLayer(Strict):
         description="squarified (Bruls et al. 2000: near-square cells) or slice_and_dice "
         "(alternating x and y splits per level, keeps the order).",
     )
-    area: str | AreaMapping | None = Field(
+    area: AreaSpec | None = Field(
         "size",
         description="A leaf's footprint: a numeric field (footprint proportional to it), "
         "{field, scale}, or null (equal areas).",
