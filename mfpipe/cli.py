@@ -108,15 +108,17 @@ def cmd_schema(args: argparse.Namespace) -> int:
 
 
 def cmd_plan(args: argparse.Namespace) -> int:
-    """Print the passes, their per-frame inputs and the frame count n."""
+    """Print the passes, their per-frame inputs, the frame count n and the legend."""
+    from mfpipe import legend
     from mfpipe.plan import make_plan
     from mfpipe.prepare import prepare_scene
     from mfpipe.scheduler import with_overrides
 
     pipeline = with_overrides(_pipeline(args.pipeline), args.frames, args.size)
     with warnings.catch_warnings(record=True) as caught:  # the notes below say them once
-        plan = make_plan(pipeline, prepare_scene(pipeline.scene))
-    summary = plan.describe()
+        scene = prepare_scene(pipeline.scene)
+        plan = make_plan(pipeline, scene)
+    summary = {**plan.describe(), "legend": legend.describe(scene.keys)}
     for w in caught:
         if str(w.message) not in summary["notes"]:
             warnings.showwarning(w.message, w.category, w.filename, w.lineno)
@@ -134,6 +136,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
         print(f"  {p['name']:<11} {p['runs']:<13} per-frame inputs: {inputs:<16} {p['doc']}")
     for note in summary["notes"]:
         print(f"note: {note}")
+    print("\n".join(legend.lines(scene.keys)))
     return 0
 
 

@@ -9,9 +9,12 @@ from __future__ import annotations
 
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from mfpipe.sources.keys import LayerKeys
 
 
 @dataclass(frozen=True)
@@ -52,6 +55,8 @@ class PreparedScene:
     """(3,) float32 linear background colour."""
     notes: tuple[str, ...] = ()
     """The data notes (DataWarning messages) of building the layers, in order, each once."""
+    keys: tuple[LayerKeys, ...] = ()
+    """The legend keys of the layers that map a field (mfpipe.sources.keys), in layer order."""
 
     @property
     def triangle_count(self) -> int:

@@ -81,6 +81,7 @@ def prepare_scene(scene: Scene) -> PreparedScene:
         objects=data.objects,
         background=np.asarray(srgb_to_linear(scene.background), np.float32),
         notes=notes,
+        keys=data.keys,
     )
 
 

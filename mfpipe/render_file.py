@@ -6,6 +6,8 @@ leaves an existing file as it was. SIGINT (Ctrl-C) or SIGTERM during the accumul
 after the frame in progress and writes the multi-frame so far, with `frames` (the count) and
 `interrupted=yes` in the file's metadata; the exit code is 128 + the signal number (130, 143).
 A second signal, or one before the first frame, stops at once and writes nothing.
+The image's metadata holds the legend (key `legend`, JSON, see mfpipe.legend); output.legend
+right or bottom draws it beside the multi-frame in the same file, file as NAME.legend.png.
 """
 
 from __future__ import annotations
@@ -18,11 +20,12 @@ from pathlib import Path
 
 import numpy as np
 
-from mfpipe import backends
+from mfpipe import backends, legend
 from mfpipe.imageio import check_output, write_image
 from mfpipe.profile import table as profile_table
 from mfpipe.scheduler import Renderer, run_metadata, with_overrides
 from mfpipe.schemas import Pipeline
+from mfpipe.srgb import srgb_to_linear
 from mfpipe.stop_signals import Interrupted, StopRequests
 
 PROGRESS_EVERY = 1.0
@@ -46,6 +49,11 @@ def stage_path(output: Path, frames: int) -> Path:
 def strip_path(output: Path) -> Path:
     """Where the side-by-side strip of the stages goes: NAME.strip.EXT."""
     return output.with_name(f"{output.stem}.strip{output.suffix}")
+
+
+def legend_path(output: Path) -> Path:
+    """Where output.legend: file puts the legend: NAME.legend.png."""
+    return output.with_name(f"{output.stem}.legend.png")
 
 
 def strip(images: list[np.ndarray], gap: int = 4) -> np.ndarray:
@@ -108,7 +116,7 @@ def render_to_file(
     requested = sorted(set(save_frames or []))
     for path in [output, *(stage_path(output, f) for f in requested)] + (
         [strip_path(output)] if len(requested) > 1 else []
-    ):
+    ) + ([legend_path(output)] if pipeline.output.legend == "file" else []):
         check_output(path)
     with StopRequests() as stop:
         try:
@@ -140,6 +148,21 @@ def _note_fallback(renderer: Renderer) -> None:
         )
 
 
+def _with_legend(renderer: Renderer, output: Path) -> np.ndarray:
+    """The multi-frame to write: with the legend beside it (output.legend right or bottom), or
+    as it is, the legend then written to NAME.legend.png (file) or nowhere (none)."""
+    image = renderer.image()
+    where = renderer.pipeline.output.legend
+    keys = renderer.scene.keys
+    if where in ("right", "bottom"):
+        return legend.composite(image, keys, where)
+    if where == "file":
+        height, width = image.shape[:2]
+        drawn = srgb_to_linear(legend.panel(keys, where, (width, height)))
+        write_image(legend_path(output), drawn, {"legend": legend.metadata(keys)})
+    return image
+
+
 def _render(
     pipeline: Pipeline,
     output: Path,
@@ -162,6 +185,7 @@ def _render(
             "backend": renderer.backend.name,
             "frames_planned": n,
             "pipeline": pipeline_hash(pipeline),
+            "legend": legend.metadata(renderer.scene.keys),
         }
         width, height = renderer.plan.size
         progress = Progress(n, f"{renderer.backend.name} {width}x{height}", quiet)
@@ -188,7 +212,7 @@ def _render(
             else:
                 write_image(
                     output,
-                    renderer.image(),
+                    _with_legend(renderer, output),
                     {
                         **meta,
                         **run_metadata(renderer.stop_rule, renderer.agreement),
@@ -203,7 +227,7 @@ def _render(
             return 128 + stop.signum
         write_image(
             output,
-            renderer.image(),
+            _with_legend(renderer, output),
             {**meta, **run_metadata(renderer.stop_rule, renderer.agreement), "frames": done},
         )
         if len(saved) > 1:

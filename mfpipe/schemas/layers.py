@@ -13,7 +13,27 @@ PositiveSize = Annotated[float, Field(ge=0.0)]
 Interval = tuple[float, float]
 Point2 = tuple[float, float]
 Scale = Literal["linear", "sqrt", "log"]
-ContinuousColormap = Literal["viridis", "magma", "rdbu"]
+
+
+def _continuous_colormap(name: str) -> str:
+    """Require viridis, magma, rdbu (matplotlib's RdBu) or a matplotlib colormap name; one line
+    naming close ones if not."""
+    import difflib
+
+    import matplotlib
+
+    if name == "rdbu" or name in matplotlib.colormaps:
+        return name
+    close = difflib.get_close_matches(name, list(matplotlib.colormaps), n=3)
+    hint = f"did you mean {', '.join(close)}? " if close else ""
+    raise ValueError(
+        f"no colormap {name!r}: {hint}use viridis, magma, rdbu, categorical or a matplotlib "
+        "colormap name (cividis, turbo, coolwarm, YlOrRd, ...)"
+    )
+
+
+ContinuousColormap = Annotated[str, AfterValidator(_continuous_colormap)]
+"""viridis, magma, rdbu, or any matplotlib colormap name (cividis, turbo, YlOrRd, ...)."""
 MISSING_GREY = (0.62, 0.62, 0.62)
 OTHER_GREY = (0.33, 0.33, 0.33)
 
@@ -182,10 +202,11 @@ class ColorMapping(Strict):
     """
 
     field: str = Field(description="Name of the data field (numeric, or any for categorical).")
-    colormap: Literal["viridis", "magma", "rdbu", "categorical"] = Field(
+    colormap: Literal["categorical"] | ContinuousColormap = Field(
         "viridis",
-        description="viridis, magma (sequential), rdbu (diverging: red, white, blue) or "
-        "categorical (Tableau 10 without grey).",
+        description="viridis, magma (sequential), rdbu (diverging: red, white, blue), any "
+        "other matplotlib colormap name (cividis, turbo, YlOrRd, ...), or categorical (one "
+        "colour per category, see palette).",
     )
     range: Interval | None = Field(
         None,
@@ -204,7 +225,9 @@ class ColorMapping(Strict):
         description="categorical only: a matplotlib colormap name (a listed one of fewer than "
         "256 colours, like tab10, tab20 or Set3, gives its colours in order; a continuous one, "
         "like viridis or turbo, is sampled at one distinct colour per category), or a map "
-        "category -> sRGB colour; default: Tableau 10 without its grey (9 colours).",
+        "category -> sRGB colour; default: Tableau 10 without its grey for up to 9 categories, "
+        "then more colours each as far in CIELAB from the ones before as can be (Glasbey's "
+        "method, none grey), up to 256 categories.",
     )
     other_color: Colour = Field(
         OTHER_GREY,

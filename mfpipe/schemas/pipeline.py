@@ -51,6 +51,13 @@ class Output(Strict):
         description="Output file, relative to the pipeline file's folder; the extension picks "
         "the format: .png (8-bit sRGB), .exr (linear float), .tif (16-bit sRGB).",
     )
+    legend: Literal["none", "right", "bottom", "file"] = Field(
+        "none",
+        description="Where the legend of the layers' colour and height mappings goes: none; "
+        "right or bottom of the rendered image, in the same file (the image grows, the render "
+        "keeps its pixels); file: NAME.legend.png beside the output. The plan and the image "
+        "metadata (key legend, JSON) list it in any case.",
+    )
 
 
 class Agreement(Strict):

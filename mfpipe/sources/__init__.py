@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable, Sequence
 from typing import Any
 
@@ -10,6 +11,7 @@ from mfpipe.schemas.layers import ExtrudeLayer, GeneratedLayer, TreemapLayer, Vo
 from mfpipe.sources.boxes import boxes_layer
 from mfpipe.sources.extrude import extrusion_triangles, read_extrusion
 from mfpipe.sources.generated import generated_layer
+from mfpipe.sources.keys import layer_keys, recorded
 from mfpipe.sources.mesh import mesh_layer
 from mfpipe.sources.notes import DataWarning
 from mfpipe.sources.projection import scene_crs
@@ -33,20 +35,25 @@ GEO_BUILDERS: dict[type, tuple[Callable[..., Any], Callable[..., Triangles]]] = 
 
 
 def build_layers(layers: Sequence[object]) -> list[Triangles]:
-    """Triangles of a scene's layers (float64 world coordinates, linear colours); the layers
-    with coordinates share one projection (see mfpipe.sources.projection)."""
+    """Triangles of a scene's layers (float64 world coordinates, linear colours), each with
+    the legend keys its mappings recorded; the layers with coordinates share one projection
+    (see mfpipe.sources.projection)."""
     read = {
         k: GEO_BUILDERS[type(layer)][0](layer)
         for k, layer in enumerate(layers)
         if type(layer) in GEO_BUILDERS
     }
     target = scene_crs([located.request for located in read.values()])
-    return [
-        GEO_BUILDERS[type(layer)][1](layer, read[k], target)
-        if k in read
-        else BUILDERS[type(layer)](layer)
-        for k, layer in enumerate(layers)
-    ]
+    built = []
+    for k, layer in enumerate(layers):
+        with recorded() as keys:
+            if k in read:
+                triangles = GEO_BUILDERS[type(layer)][1](layer, read[k], target)
+            else:
+                triangles = BUILDERS[type(layer)](layer)
+        found = layer_keys(k, getattr(layer, "type", type(layer).__name__), keys)
+        built.append(dataclasses.replace(triangles, keys=(found,)) if found else triangles)
+    return built
 
 
 def build_layer(layer: object) -> Triangles:

@@ -12,7 +12,8 @@ from functools import cache
 import numpy as np
 
 MATPLOTLIB_NAMES: dict[str, str] = {"viridis": "viridis", "magma": "magma", "rdbu": "RdBu"}
-"""mfpipe's continuous colormap names (the schema's) -> matplotlib's.
+"""mfpipe's own continuous colormap names -> matplotlib's; any other name is matplotlib's
+(mfpipe.schemas.layers checks it is one).
 
 viridis and magma (van der Walt, Smith, Firing; CC0) are perceptually uniform and sequential;
 rdbu is ColorBrewer's RdBu (Cynthia Brewer, Apache 2.0), diverging: red (low), white, blue
@@ -33,6 +34,50 @@ CATEGORICAL: np.ndarray = _hex(
 )  # fmt: skip
 """(9, 3) sRGB colours for categories, most frequent category first."""
 
+DEFAULT_LIMIT = 256
+"""Most categories the default palette colours; the rarer ones take the other colour."""
+MIN_CHROMA = 25.0
+"""CIELAB chroma under which a colour reads as grey (the missing and other colours): the
+default palette's added colours have at least this much."""
+LIGHTNESS = (30.0, 90.0)
+"""CIELAB lightness of the added colours: not near black (shadow) nor white (background)."""
+
+
+@cache
+def default_palette(count: int) -> np.ndarray:
+    """(K, 3) sRGB colours for count categories: CATEGORICAL (K = 9 up to 9 categories), then
+    as many more as needed (K = count, at most DEFAULT_LIMIT), each the farthest in CIELAB
+    from all before it.
+
+    This is Glasbey et al.'s greedy construction (2007, "Colour displays for categorical
+    images"; colorcet's glasbey_category10 extends tab10 the same way): candidates on a 33^3
+    sRGB grid with chroma and lightness in bounds, each pick maximising its smallest CIE76
+    distance to the colours already chosen. The first colours are always Tableau 10's, so a
+    map with 9 categories or fewer is unchanged, and more categories only add colours (a prefix
+    of a longer palette). The smallest distance among the first 50 is 26 (ΔE76), 19 among 100.
+    """
+    from skimage.color import rgb2lab
+
+    count = min(count, DEFAULT_LIMIT)
+    if count <= len(CATEGORICAL):
+        return CATEGORICAL
+    levels = np.linspace(0.0, 1.0, 33)
+    grid = np.stack(np.meshgrid(levels, levels, levels, indexing="ij"), axis=-1).reshape(-1, 3)
+    lab = rgb2lab(grid)
+    chroma = np.hypot(lab[:, 1], lab[:, 2])
+    usable = (chroma >= MIN_CHROMA) & (lab[:, 0] >= LIGHTNESS[0]) & (lab[:, 0] <= LIGHTNESS[1])
+    grid, lab = grid[usable], lab[usable]
+    chosen = rgb2lab(CATEGORICAL)
+    nearest = np.linalg.norm(lab[:, None] - chosen[None], axis=2).min(axis=1)
+    picks = []
+    for _ in range(count - len(CATEGORICAL)):
+        best = int(np.argmax(nearest))
+        picks.append(best)
+        nearest = np.minimum(nearest, np.linalg.norm(lab - lab[best], axis=1))
+    table = np.concatenate([CATEGORICAL, grid[picks]])
+    table.flags.writeable = False
+    return table
+
 
 @cache
 def stops(name: str) -> np.ndarray:
@@ -43,7 +88,7 @@ def stops(name: str) -> np.ndarray:
     """
     import matplotlib
 
-    cmap = matplotlib.colormaps[MATPLOTLIB_NAMES[name]]
+    cmap = matplotlib.colormaps[MATPLOTLIB_NAMES.get(name, name)]
     table = np.asarray(cmap(np.arange(cmap.N)), np.float64)[:, :3]  # integers index the table
     table.flags.writeable = False
     return table

@@ -6,6 +6,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from mfpipe.sources.keys import LayerKeys
+
 
 @dataclass(frozen=True)
 class Triangles:
@@ -17,6 +19,8 @@ class Triangles:
     """(F, 3) float64 linear RGB per face."""
     objects: int
     """How many data objects (boxes, cells, meshes) the faces came from."""
+    keys: tuple[LayerKeys, ...] = ()
+    """The legend keys of the layers the faces came from (those that map a field)."""
 
     def __post_init__(self) -> None:
         if self.positions.ndim != 3 or self.positions.shape[1:] != (3, 3):
@@ -31,4 +35,5 @@ class Triangles:
             np.concatenate([p.positions for p in parts]).reshape(-1, 3, 3),
             np.concatenate([p.colors for p in parts]).reshape(-1, 3),
             sum(p.objects for p in parts),
+            tuple(key for p in parts for key in p.keys),
         )
