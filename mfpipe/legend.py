@@ -37,8 +37,11 @@ BARS = 4
 """Bars of a height scale (at evenly spaced points of the domain, on its scale)."""
 BAR_TALL = 48
 """Height of the height scale's tallest bar, pixels."""
-PLACES = ("right", "bottom", "file")
-"""Where output.legend can put a panel (none draws none)."""
+ROW_LABEL = 40
+"""Width of the height scale's row labels (height, value), pixels."""
+MIN_ROWS = 8
+"""Fewest rows of swatches per column beside an image: a panel may be taller than a small
+image rather than very wide (the spare area under the image is white)."""
 
 
 def _hex(srgb: Sequence[float]) -> str:
@@ -114,8 +117,12 @@ def describe(keys: Sequence[LayerKeys]) -> list[dict]:
 
 
 def metadata(keys: Sequence[LayerKeys]) -> str:
-    """The legend as one line of ASCII JSON, for an image file's `legend` metadata key."""
-    return json.dumps(describe(keys), separators=(",", ":"))
+    """The legend as ASCII JSON without whitespace, for an image file's `legend` metadata key.
+
+    Spaces (only inside labels, the separators being compact) are written as the escape
+    \\u0020, so the value survives the `key=value key=value` ImageDescription that TIFF files
+    carry the metadata in (mfpipe.imageio.read_image)."""
+    return json.dumps(describe(keys), separators=(",", ":")).replace(" ", "\\u0020")
 
 
 def _entry_line(entry: dict) -> str:
@@ -209,7 +216,7 @@ def _blocks(keys: Sequence[LayerKeys]) -> list[Block]:
             if colour.missing:
                 blocks.append(Block("", "grid", colour, (colour.missing,)))
         if layer.height is not None:
-            title = f"{layer.height.field}: height ({layer.height.scale}, world units)"
+            title = f"{layer.height.field} \u2192 height ({layer.height.scale}, world units)"
             blocks.append(Block(title, "heights", layer.height))
     return blocks
 
@@ -222,7 +229,9 @@ def _sized(block: Block, measure: Measure, rows: int | None, width: int | None) 
     if block.kind == "bar":
         return _replace(block, width=max(BAR[0] + 60, title_w), height=title_h + BAR[1] + 22)
     if block.kind == "heights":
-        return _replace(block, width=max(BARS * 60, title_w), height=title_h + BAR_TALL + 36)
+        extra = ROW if block.key.missing else 0
+        width = max(ROW_LABEL + BARS * 60, title_w)
+        return _replace(block, width=width, height=title_h + BAR_TALL + 36 + extra)
     cell = SWATCH + 6 + max(measure.width(_label(s)) for s in block.entries) + 14
     count = len(block.entries)
     if rows is not None:
@@ -261,7 +270,7 @@ def layout(keys: Sequence[LayerKeys], where: str, size: tuple[int, int]) -> list
     spare = size[1] - 2 * PAD - PAD * (len(blocks) - 1)
     spare -= sum(b.height for b in fixed if b not in grids)
     spare -= sum(ROW for b in grids if b.title)
-    rows = max(1, spare // ROW // max(len(grids), 1))
+    rows = max(MIN_ROWS, spare // ROW // max(len(grids), 1))
     return [_sized(b, measure, rows, None) if b in grids else b for b in fixed]
 
 
@@ -380,8 +389,12 @@ class Panel:
             self.text(x, y + ROW / 2, "no mappable values")
             return
         tallest = max(key.range[1], key.range[0], 1e-300)
+        self.text(x, y + 7, "height", color="#555555")
+        self.text(x, y + 14 + BAR_TALL + 10, "value", color="#555555")
+        if key.missing:
+            self.text(x, y + BAR_TALL + 36 + ROW / 2, f"{key.missing} without a value: lowest")
         for k, (value, height) in enumerate(height_steps(key)):
-            centre = x + 30 + 60 * k
+            centre = x + ROW_LABEL + 30 + 60 * k
             pixels = max(BAR_TALL * height / tallest, 1.0)
             top = y + 14 + BAR_TALL - pixels
             self.rect(centre - 7, top, 14, pixels, (0.55, 0.6, 0.68))

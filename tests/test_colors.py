@@ -3,11 +3,11 @@
 from __future__ import annotations
 
 import math
-import typing
 from pathlib import Path
 
 import matplotlib
 import numpy as np
+import pydantic
 import pytest
 
 import mfpipe
@@ -41,8 +41,12 @@ def iec_encode(v: float) -> float:
 
 
 def test_schema_colormap_names_are_the_matplotlib_ones() -> None:
-    """Every continuous name the schema allows has a matplotlib colormap, and no other."""
-    assert set(typing.get_args(ContinuousColormap)) == set(MATPLOTLIB_NAMES)
+    """mfpipe's own continuous names are matplotlib colormaps; the schema takes any matplotlib
+    name besides them, and no other."""
+    check = pydantic.TypeAdapter(ContinuousColormap).validate_python
+    assert [check(name) for name in [*MATPLOTLIB_NAMES, "turbo"]] == [*MATPLOTLIB_NAMES, "turbo"]
+    with pytest.raises(pydantic.ValidationError, match="no colormap 'Viridis'"):
+        check("Viridis")
     for name in MATPLOTLIB_NAMES:
         assert len(stops(name)) == matplotlib.colormaps[MATPLOTLIB_NAMES[name]].N == 256
 

@@ -15,25 +15,28 @@ Point2 = tuple[float, float]
 Scale = Literal["linear", "sqrt", "log"]
 
 
-def _continuous_colormap(name: str) -> str:
-    """Require viridis, magma, rdbu (matplotlib's RdBu) or a matplotlib colormap name; one line
-    naming close ones if not."""
+def _colormap(name: str, categorical: bool = False) -> str:
+    """Require viridis, magma, rdbu (matplotlib's RdBu), a matplotlib colormap name or (where
+    allowed) categorical; one line naming close ones if not."""
     import difflib
 
     import matplotlib
 
-    if name == "rdbu" or name in matplotlib.colormaps:
+    if name == "rdbu" or name in matplotlib.colormaps or (categorical and name == "categorical"):
         return name
     close = difflib.get_close_matches(name, list(matplotlib.colormaps), n=3)
     hint = f"did you mean {', '.join(close)}? " if close else ""
+    also = "categorical or " if categorical else ""
     raise ValueError(
-        f"no colormap {name!r}: {hint}use viridis, magma, rdbu, categorical or a matplotlib "
-        "colormap name (cividis, turbo, coolwarm, YlOrRd, ...)"
+        f"no colormap {name!r}: {hint}use viridis, magma, rdbu, {also}a matplotlib colormap "
+        "name (cividis, turbo, coolwarm, YlOrRd, ...)"
     )
 
 
-ContinuousColormap = Annotated[str, AfterValidator(_continuous_colormap)]
+ContinuousColormap = Annotated[str, AfterValidator(_colormap)]
 """viridis, magma, rdbu, or any matplotlib colormap name (cividis, turbo, YlOrRd, ...)."""
+Colormap = Annotated[str, AfterValidator(lambda name: _colormap(name, categorical=True))]
+"""A continuous colormap's name, or categorical."""
 MISSING_GREY = (0.62, 0.62, 0.62)
 OTHER_GREY = (0.33, 0.33, 0.33)
 
@@ -202,7 +205,7 @@ class ColorMapping(Strict):
     """
 
     field: str = Field(description="Name of the data field (numeric, or any for categorical).")
-    colormap: Literal["categorical"] | ContinuousColormap = Field(
+    colormap: Colormap = Field(
         "viridis",
         description="viridis, magma (sequential), rdbu (diverging: red, white, blue), any "
         "other matplotlib colormap name (cividis, turbo, YlOrRd, ...), or categorical (one "
