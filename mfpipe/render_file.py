@@ -114,9 +114,11 @@ def render_to_file(
     pipeline = with_overrides(pipeline, frames, size)
     output = Path(output) if output else pipeline.output.path
     requested = sorted(set(save_frames or []))
-    for path in [output, *(stage_path(output, f) for f in requested)] + (
-        [strip_path(output)] if len(requested) > 1 else []
-    ) + ([legend_path(output)] if pipeline.output.legend == "file" else []):
+    for path in (
+        [output, *(stage_path(output, f) for f in requested)]
+        + ([strip_path(output)] if len(requested) > 1 else [])
+        + ([legend_path(output)] if pipeline.output.legend == "file" else [])
+    ):
         check_output(path)
     with StopRequests() as stop:
         try:

@@ -73,6 +73,7 @@ OLD_PLANS = {
     "example:bench_medium": "a2955b2e8cb40e8f",
     "example:bench_small": "33c9589cac3a4a32",
     "example:montreal": "a4ac4e86d290ab70",
+    "example:montreal_legend": "a4ac4e86d290ab70",
     "example:software_map": "7afe853435e71647",
     "example:voronoi": "5813ff1576335ccf",
     "edge:nothing": "ad96a3b713f0c68f",

@@ -15,6 +15,7 @@ from mfpipe.sources import DataWarning
 EXAMPLES = Path(__file__).parent.parent / "examples"
 OBJECTS = {
     "montreal": 58,
+    "montreal_legend": 58,
     "voronoi": 400,
     "bench_small": 96,
     "bench_medium": 6693,

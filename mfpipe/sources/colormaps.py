@@ -43,6 +43,38 @@ LIGHTNESS = (30.0, 90.0)
 """CIELAB lightness of the added colours: not near black (shadow) nor white (background)."""
 
 
+D65 = (0.95047, 1.0, 1.08883)
+"""CIE XYZ of the D65 white point (Y = 1), the white of sRGB."""
+SRGB_TO_XYZ = np.array(
+    [[0.412453, 0.357580, 0.180423], [0.212671, 0.715160, 0.072169], [0.019334, 0.119193, 0.950227]]
+)
+"""Linear sRGB -> CIE XYZ (D65), the matrix skimage.color uses."""
+
+
+def cielab(srgb: np.ndarray) -> np.ndarray:
+    """sRGB colours (K, 3) -> CIELAB (K, 3), D65, rounded to 1e-9 so that the palette's picks
+    do not hang on the last bits of a CPU's pow (np.float_power is libm's everywhere)."""
+    from mfpipe.srgb import srgb_to_linear
+
+    xyz = srgb_to_linear(srgb) @ SRGB_TO_XYZ.T / np.asarray(D65)
+    cube = np.where(
+        xyz > (6 / 29) ** 3,
+        np.float_power(np.maximum(xyz, 0.0), 1 / 3),
+        xyz / (3 * (6 / 29) ** 2) + 4 / 29,
+    )
+    lab = np.stack(
+        [116 * cube[:, 1] - 16, 500 * (cube[:, 0] - cube[:, 1]), 200 * (cube[:, 1] - cube[:, 2])],
+        axis=1,
+    )
+    return np.round(lab, 9)
+
+
+def _squared(lab: np.ndarray, colour: np.ndarray) -> np.ndarray:
+    """Squared CIE76 distances of the colours (K, 3) from one colour (3,), term by term."""
+    d = lab - colour
+    return d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1] + d[:, 2] * d[:, 2]
+
+
 @cache
 def default_palette(count: int) -> np.ndarray:
     """(K, 3) sRGB colours for count categories: CATEGORICAL (K = 9 up to 9 categories), then
@@ -54,26 +86,24 @@ def default_palette(count: int) -> np.ndarray:
     sRGB grid with chroma and lightness in bounds, each pick maximising its smallest CIE76
     distance to the colours already chosen. The first colours are always Tableau 10's, so a
     map with 9 categories or fewer is unchanged, and more categories only add colours (a prefix
-    of a longer palette). The smallest distance among the first 50 is 26 (ΔE76), 19 among 100.
+    of a longer palette). The smallest distance among the first 50 is 26 (ΔE76), 19 among 100;
+    from the missing and other greys 22.
     """
-    from skimage.color import rgb2lab
-
     count = min(count, DEFAULT_LIMIT)
     if count <= len(CATEGORICAL):
         return CATEGORICAL
     levels = np.linspace(0.0, 1.0, 33)
     grid = np.stack(np.meshgrid(levels, levels, levels, indexing="ij"), axis=-1).reshape(-1, 3)
-    lab = rgb2lab(grid)
+    lab = cielab(grid)
     chroma = np.hypot(lab[:, 1], lab[:, 2])
     usable = (chroma >= MIN_CHROMA) & (lab[:, 0] >= LIGHTNESS[0]) & (lab[:, 0] <= LIGHTNESS[1])
     grid, lab = grid[usable], lab[usable]
-    chosen = rgb2lab(CATEGORICAL)
-    nearest = np.linalg.norm(lab[:, None] - chosen[None], axis=2).min(axis=1)
+    nearest = np.min([_squared(lab, c) for c in cielab(CATEGORICAL)], axis=0)
     picks = []
     for _ in range(count - len(CATEGORICAL)):
-        best = int(np.argmax(nearest))
+        best = int(np.argmax(nearest))  # the first of equals: the same pick on every machine
         picks.append(best)
-        nearest = np.minimum(nearest, np.linalg.norm(lab - lab[best], axis=1))
+        nearest = np.minimum(nearest, _squared(lab, lab[best]))
     table = np.concatenate([CATEGORICAL, grid[picks]])
     table.flags.writeable = False
     return table
