@@ -9,12 +9,14 @@ from pathlib import Path
 
 import numpy as np
 
+from mfpipe import legend
 from mfpipe.agreement import AgreementReport
 from mfpipe.contract import Plan
 from mfpipe.convergence import StopRule
 from mfpipe.imageio import encode, write_image
 from mfpipe.scheduler import CheckAgreement, Renderer, run_metadata
 from mfpipe.schemas import Pipeline
+from mfpipe.sources.keys import LayerKeys
 
 PipelineLike = Pipeline | dict | str | Path
 
@@ -37,6 +39,8 @@ class Result:
     """The agreement check's figures per checkpoint and each backend's time (when asked for)."""
     stop_rule: StopRule | None = None
     """With frames: auto, the target and the error estimate at each check."""
+    keys: tuple[LayerKeys, ...] = ()
+    """The legend keys of the scene's mapped layers (mfpipe.legend draws and describes them)."""
 
     @property
     def frames(self) -> int:
@@ -50,11 +54,12 @@ class Result:
 
     def metadata(self) -> dict[str, str]:
         """What an image file of this result records: backend, frames, the stop rule's
-        estimate (frames: auto) and the agreement check's figures."""
+        estimate (frames: auto), the agreement check's figures and the legend (JSON)."""
         meta = {
             "backend": self.backend,
             "frames": str(self.frames),
             "frames_planned": str(self.plan.frames),
+            "legend": legend.metadata(self.keys),
         }
         return {**meta, **run_metadata(self.stop_rule, self.agreement)}
 
@@ -106,6 +111,7 @@ def render(
             setup_times=dict(renderer.setup_times),
             agreement=renderer.agreement,
             stop_rule=renderer.stop_rule,
+            keys=renderer.scene.keys,
         )
 
 

@@ -124,6 +124,7 @@ def test_fifty_category_map_renders_fifty_distinct_colours_and_lists_fifty_label
     assert (found >= 5).all(), found  # every category covers pixels of its cell
     assert len({s.label for s in layer.color.swatches}) == 50
     assert layer.color.other is None
+    assert json.loads(result.metadata()["legend"]) == legend.describe([layer])
     texts = {t.get_text() for t in legend.figure(keys_of(pipeline), "right", (480, 360)).texts}
     assert {f"district {k:02d} (1)" for k in range(50)} <= texts
 
