@@ -28,8 +28,8 @@ from mfpipe.srgb import srgb_to_linear
 COLUMNS, ROWS = 10, 5
 """A grid of 50 points, one category each: Voronoi cells are 10 x 5 squares."""
 MIN_DELTA_E = 20.0
-"""Smallest CIE76 distance between two of the default palette's first 50 colours (it is 26),
-and between any of them and the missing and other greys."""
+"""Bound on the smallest CIE76 distance between two of the default palette's first 50 colours,
+and between any of them and the missing and other greys (both are 22.7)."""
 
 
 def fifty_categories(**output: object) -> mfpipe.schemas.Pipeline:

@@ -36,11 +36,12 @@ CATEGORICAL: np.ndarray = _hex(
 
 DEFAULT_LIMIT = 256
 """Most categories the default palette colours; the rarer ones take the other colour."""
-MIN_CHROMA = 25.0
-"""CIELAB chroma under which a colour reads as grey (the missing and other colours): the
-default palette's added colours have at least this much."""
-LIGHTNESS = (30.0, 90.0)
-"""CIELAB lightness of the added colours: not near black (shadow) nor white (background)."""
+CHROMA = (25.0, 80.0)
+"""CIELAB chroma of the default palette's added colours: under 25 a colour reads as grey (the
+missing and other colours); over 80 are neon primaries that Tableau 10 (chroma 22..72) lacks."""
+LIGHTNESS = (35.0, 85.0)
+"""CIELAB lightness of the added colours: not near black (shadow) nor white (background), as
+Tableau 10's (50..82)."""
 
 
 D65 = (0.95047, 1.0, 1.08883)
@@ -86,8 +87,8 @@ def default_palette(count: int) -> np.ndarray:
     sRGB grid with chroma and lightness in bounds, each pick maximising its smallest CIE76
     distance to the colours already chosen. The first colours are always Tableau 10's, so a
     map with 9 categories or fewer is unchanged, and more categories only add colours (a prefix
-    of a longer palette). The smallest distance among the first 50 is 26 (ΔE76), 19 among 100;
-    from the missing and other greys 22.
+    of a longer palette). The smallest distance among the first 50 is 22.7 (ΔE76), 17 among
+    100, and 22.7 from the missing and other greys.
     """
     count = min(count, DEFAULT_LIMIT)
     if count <= len(CATEGORICAL):
@@ -96,7 +97,8 @@ def default_palette(count: int) -> np.ndarray:
     grid = np.stack(np.meshgrid(levels, levels, levels, indexing="ij"), axis=-1).reshape(-1, 3)
     lab = cielab(grid)
     chroma = np.hypot(lab[:, 1], lab[:, 2])
-    usable = (chroma >= MIN_CHROMA) & (lab[:, 0] >= LIGHTNESS[0]) & (lab[:, 0] <= LIGHTNESS[1])
+    usable = (CHROMA[0] <= chroma) & (chroma <= CHROMA[1])
+    usable &= (LIGHTNESS[0] <= lab[:, 0]) & (lab[:, 0] <= LIGHTNESS[1])
     grid, lab = grid[usable], lab[usable]
     nearest = np.min([_squared(lab, c) for c in cielab(CATEGORICAL)], axis=0)
     picks = []
