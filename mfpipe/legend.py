@@ -11,7 +11,7 @@ from __future__ import annotations
 import json
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -166,7 +166,7 @@ class Block:
 
     title: str
     kind: str
-    """grid (swatches), bar (colour bar) or heights (height scale)."""
+    """grid (swatches), bar (colour bar), heights (height scale) or note (the title alone)."""
     key: object
     entries: tuple[Swatch, ...] = ()
     columns: int = 1
@@ -218,7 +218,7 @@ def _blocks(keys: Sequence[LayerKeys]) -> list[Block]:
         if layer.height is not None:
             title = f"{layer.height.field} \u2192 height ({layer.height.scale}, world units)"
             blocks.append(Block(title, "heights", layer.height))
-    return blocks
+    return blocks or [Block("no layer maps a field to colour or height", "note", None)]
 
 
 def _sized(block: Block, measure: Measure, rows: int | None, width: int | None) -> Block:
@@ -227,11 +227,13 @@ def _sized(block: Block, measure: Measure, rows: int | None, width: int | None) 
     title_h = ROW if block.title else 0
     title_w = measure.width(block.title, bold=True) if block.title else 0
     if block.kind == "bar":
-        return _replace(block, width=max(BAR[0] + 60, title_w), height=title_h + BAR[1] + 22)
+        return replace(block, width=max(BAR[0] + 60, title_w), height=title_h + BAR[1] + 22)
+    if block.kind == "note":
+        return replace(block, width=title_w, height=title_h)
     if block.kind == "heights":
         extra = ROW if block.key.missing else 0
         width = max(ROW_LABEL + BARS * 60, title_w)
-        return _replace(block, width=width, height=title_h + BAR_TALL + 36 + extra)
+        return replace(block, width=width, height=title_h + BAR_TALL + 36 + extra)
     cell = SWATCH + 6 + max(measure.width(_label(s)) for s in block.entries) + 14
     count = len(block.entries)
     if rows is not None:
@@ -241,20 +243,13 @@ def _sized(block: Block, measure: Measure, rows: int | None, width: int | None) 
     else:
         columns = 1
     rows = math.ceil(count / columns)
-    return _replace(
+    return replace(
         block,
         columns=columns,
         rows=rows,
         width=max(columns * cell, title_w),
         height=title_h + rows * ROW,
     )
-
-
-def _replace(block: Block, **changes: object) -> Block:
-    """A copy of the block with some fields changed."""
-    import dataclasses
-
-    return dataclasses.replace(block, **changes)
 
 
 def layout(keys: Sequence[LayerKeys], where: str, size: tuple[int, int]) -> list[Block]:
@@ -345,7 +340,7 @@ class Panel:
             self._grid(block, x, y)
         elif block.kind == "bar":
             self._bar(block.key, x, y)
-        else:
+        elif block.kind == "heights":
             self._heights(block.key, x, y)
 
     def _grid(self, block: Block, x: int, y: int) -> None:

@@ -288,3 +288,13 @@ def test_plan_lists_the_legend(capsys: pytest.CaptureFixture) -> None:
         "color": "#4e79a7",
         "count": 29,
     }
+
+
+def test_a_scene_without_mappings_says_so() -> None:
+    """No layer maps a field: the panel and the plan say so, the metadata is an empty list."""
+    keys = keys_of(mfpipe.load({"scene": {"layers": [{"type": "generated", "count": 4}]}}))
+    assert keys == ()
+    texts = [t.get_text() for t in legend.figure(keys, "right", (64, 48)).texts]
+    assert texts == ["no layer maps a field to colour or height"]
+    assert legend.lines(keys) == ["legend: no layer maps a field"]
+    assert legend.metadata(keys) == "[]"
