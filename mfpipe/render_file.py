@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from mfpipe import backends, legend
+from mfpipe import backends, legend, legend_panel
 from mfpipe.imageio import check_output, write_image
 from mfpipe.profile import table as profile_table
 from mfpipe.scheduler import Renderer, run_metadata, with_overrides
@@ -157,10 +157,10 @@ def _with_legend(renderer: Renderer, output: Path) -> np.ndarray:
     where = renderer.pipeline.output.legend
     keys = renderer.scene.keys
     if where in ("right", "bottom"):
-        return legend.composite(image, keys, where)
+        return legend_panel.composite(image, keys, where)
     if where == "file":
         height, width = image.shape[:2]
-        drawn = srgb_to_linear(legend.panel(keys, where, (width, height)))
+        drawn = srgb_to_linear(legend_panel.panel(keys, where, (width, height)))
         write_image(legend_path(output), drawn, {"legend": legend.metadata(keys)})
     return image
 

@@ -15,7 +15,7 @@ from pydantic import ValidationError
 from skimage.color import rgb2lab
 
 import mfpipe
-from mfpipe import legend
+from mfpipe import legend, legend_panel
 from mfpipe.cli import main
 from mfpipe.imageio import read_image
 from mfpipe.prepare import prepare_scene
@@ -125,14 +125,15 @@ def test_fifty_category_map_renders_fifty_distinct_colours_and_lists_fifty_label
     assert len({s.label for s in layer.color.swatches}) == 50
     assert layer.color.other is None
     assert json.loads(result.metadata()["legend"]) == legend.describe([layer])
-    texts = {t.get_text() for t in legend.figure(keys_of(pipeline), "right", (480, 360)).texts}
+    fig = legend_panel.figure(keys_of(pipeline), "right", (480, 360))
+    texts = {t.get_text() for t in fig.texts}
     assert {f"district {k:02d} (1)" for k in range(50)} <= texts
 
 
 @pytest.mark.parametrize(("where", "size"), [("right", (640, 360)), ("bottom", (640, 360))])
 def test_fifty_labels_do_not_overlap_and_fit_the_panel(where: str, size: tuple) -> None:
     """Laid out in several columns, no two texts of the panel overlap, and all lie inside."""
-    fig = legend.figure(keys_of(fifty_categories()), where, size)
+    fig = legend_panel.figure(keys_of(fifty_categories()), where, size)
     renderer = fig.canvas.get_renderer()
     boxes = [t.get_window_extent(renderer) for t in fig.texts]
     assert len(boxes) > 50
@@ -174,13 +175,13 @@ def test_colour_bar_ticks_lie_on_the_range_and_colours_are_the_mappings(
     """The bar spans the key's range on its scale; its ticks (at least two) lie inside it; its
     end colours are the colormap's ends the way the mapping paints them (reversed or not)."""
     key = ContinuousKey("price", "cividis", scale, reverse, (3.0, 4500.0), None)
-    fig = legend.figure([_layer(key)], "right", (300, 200))
+    fig = legend_panel.figure([_layer(key)], "right", (300, 200))
     (axes,) = fig.axes
     assert axes.get_xscale() == {"linear": "linear", "sqrt": "function", "log": "log"}[scale]
     assert np.allclose(axes.get_xlim(), (3.0, 4500.0))
     ticks = axes.get_xticks()
     assert len(ticks) >= 2 and (ticks >= 3.0 - 1e-9).all() and (ticks <= 4500.0 + 1e-9).all()
-    edges, colours = legend.bar_colours(key)
+    edges, colours = legend_panel.bar_colours(key)
     assert np.isclose(edges[0], 3.0) and np.isclose(edges[-1], 4500.0)
     low, high = sample("cividis", np.array([0.0, 1.0]))
     assert np.allclose(colours[0], high if reverse else low, atol=0.01)
@@ -189,7 +190,7 @@ def test_colour_bar_ticks_lie_on_the_range_and_colours_are_the_mappings(
 
 def test_height_scale_gives_domain_ends_at_range_ends() -> None:
     """The height bars stand at the domain's ends at the range's heights (log scale between)."""
-    steps = legend.height_steps(HeightKey("size", "log", (10.0, 10000.0), (2.0, 20.0), 0))
+    steps = legend_panel.height_steps(HeightKey("size", "log", (10.0, 10000.0), (2.0, 20.0), 0))
     assert steps[0] == (10.0, 2.0) and steps[-1] == (10000.0, 20.0)
     assert np.allclose([v for v, _ in steps], [10.0, 100.0, 1000.0, 10000.0])
     assert np.allclose([h for _, h in steps], [2.0, 8.0, 14.0, 20.0])
@@ -245,7 +246,7 @@ def test_legend_right_keeps_the_render_and_the_legend_reads_back(
     height, width = image.shape[:2]
     assert composed.shape[0] == height and composed.shape[1] > width
     assert np.array_equal(composed[:, :width], image)
-    drawn = legend.panel(keys_of(pipeline), "right", (width, height))
+    drawn = legend_panel.panel(keys_of(pipeline), "right", (width, height))
     stored = composed[:, width:, :3]
     expected = srgb_to_linear(drawn) if suffix == ".exr" else drawn
     assert np.allclose(stored, expected, atol=1e-5 if suffix == ".exr" else 0.5 / 255)
@@ -294,7 +295,7 @@ def test_a_scene_without_mappings_says_so() -> None:
     """No layer maps a field: the panel and the plan say so, the metadata is an empty list."""
     keys = keys_of(mfpipe.load({"scene": {"layers": [{"type": "generated", "count": 4}]}}))
     assert keys == ()
-    texts = [t.get_text() for t in legend.figure(keys, "right", (64, 48)).texts]
+    texts = [t.get_text() for t in legend_panel.figure(keys, "right", (64, 48)).texts]
     assert texts == ["no layer maps a field to colour or height"]
     assert legend.lines(keys) == ["legend: no layer maps a field"]
     assert legend.metadata(keys) == "[]"
