@@ -142,6 +142,9 @@ def test_fifty_labels_do_not_overlap_and_fit_the_panel(where: str, size: tuple) 
     width, height = fig.canvas.get_width_height()
     assert all(b.x0 >= 0 and b.y0 >= 0 and b.x1 <= width and b.y1 <= height for b in boxes)
     assert (height if where == "right" else width) == (size[1] if where == "right" else size[0])
+    keys = keys_of(fifty_categories())
+    first, again = (legend_panel.panel(keys, where, size) for _ in range(2))
+    assert np.array_equal(first, again)  # the same legend, the same pixels
 
 
 def test_other_and_missing_are_their_own_entries() -> None:
