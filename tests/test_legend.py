@@ -296,9 +296,19 @@ def test_plan_lists_the_legend(capsys: pytest.CaptureFixture) -> None:
 
 def test_a_scene_without_mappings_says_so() -> None:
     """No layer maps a field: the panel and the plan say so, the metadata is an empty list."""
-    keys = keys_of(mfpipe.load({"scene": {"layers": [{"type": "generated", "count": 4}]}}))
+    box = {"x": 0, "y": 0, "width": 1, "depth": 1, "height": 1}
+    keys = keys_of(mfpipe.load({"scene": {"layers": [{"type": "boxes", "boxes": [box]}]}}))
     assert keys == ()
     texts = [t.get_text() for t in legend_panel.figure(keys, "right", (64, 48)).texts]
     assert texts == ["no layer maps a field to colour or height"]
     assert legend.lines(keys) == ["legend: no layer maps a field"]
     assert legend.metadata(keys) == "[]"
+
+
+def test_a_generated_city_keys_its_colours_by_height() -> None:
+    """A generated layer colours by building height: its key is that colormap over
+    height_range (world units)."""
+    layer = {"type": "generated", "count": 20, "height_range": [3, 30], "colormap": "cividis"}
+    (keys,) = keys_of(mfpipe.load({"scene": {"layers": [layer]}}))
+    assert keys.color == ContinuousKey("height", "cividis", "linear", False, (3.0, 30.0), None)
+    assert keys.height is None

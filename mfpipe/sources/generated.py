@@ -12,6 +12,7 @@ import numpy as np
 from mfpipe.schemas.layers import GeneratedLayer
 from mfpipe.sources.boxes import box_triangles
 from mfpipe.sources.colormaps import sample
+from mfpipe.sources.keys import ContinuousKey, record
 from mfpipe.sources.triangles import Triangles
 from mfpipe.srgb import srgb_to_linear
 
@@ -80,4 +81,5 @@ def generated_layer(layer: GeneratedLayer) -> Triangles:
     origin = np.column_stack([low, np.zeros(n)])
     extent = np.column_stack([high - low, h_low + t * (h_high - h_low)])
     colors = srgb_to_linear(sample(layer.colormap, t))
+    record(ContinuousKey("height", layer.colormap, "linear", False, (h_low, h_high), None))
     return box_triangles(origin, extent, colors, drop_degenerate=False)  # every extent is > 0
