@@ -84,8 +84,8 @@ class Measure:
 
 
 def _label(swatch: Swatch) -> str:
-    """A swatch's text: its label (cut to LABEL_CHARS) and its object count."""
-    label = swatch.label
+    """A swatch's text: its label on one line (cut to LABEL_CHARS) and its object count."""
+    label = " ".join(swatch.label.split())
     if len(label) > LABEL_CHARS:
         label = label[: LABEL_CHARS - 1] + "…"
     return f"{label} ({swatch.count})"

@@ -22,7 +22,7 @@ from mfpipe.prepare import prepare_scene
 from mfpipe.render_file import legend_path, render_to_file
 from mfpipe.schemas.layers import MISSING_GREY, OTHER_GREY, ColorMapping, GeneratedLayer
 from mfpipe.sources.colormaps import CATEGORICAL, cielab, default_palette, sample
-from mfpipe.sources.keys import ContinuousKey, HeightKey
+from mfpipe.sources.keys import CategoricalKey, ContinuousKey, HeightKey, LayerKeys, Swatch
 from mfpipe.srgb import srgb_to_linear
 
 COLUMNS, ROWS = 10, 5
@@ -201,8 +201,6 @@ def test_height_scale_gives_domain_ends_at_range_ends() -> None:
 
 def _layer(key: ContinuousKey) -> object:
     """A layer's keys with only a colour key."""
-    from mfpipe.sources.keys import LayerKeys
-
     return LayerKeys(0, "voronoi", key, None)
 
 
@@ -312,3 +310,15 @@ def test_a_generated_city_keys_its_colours_by_height() -> None:
     (keys,) = keys_of(mfpipe.load({"scene": {"layers": [layer]}}))
     assert keys.color == ContinuousKey("height", "cividis", "linear", False, (3.0, 30.0), None)
     assert keys.height is None
+
+
+def test_labels_are_drawn_as_one_line_of_plain_text() -> None:
+    """A label with a line break, dollar signs or 40 characters stays one plain line (no
+    mathtext), cut with an ellipsis."""
+    swatches = (Swatch("two\nlines", (1, 0, 0), 1), Swatch("$x$", (0, 1, 0), 2),
+                Swatch("a" * 40, (0, 0, 1), 3))  # fmt: skip
+    key = LayerKeys(0, "extrude", CategoricalKey("kind", swatches, None, None), None)
+    fig = legend_panel.figure([key], "right", (200, 100))
+    texts = [t.get_text() for t in fig.texts]
+    assert texts == ["kind", "two lines (1)", "$x$ (2)", "a" * 27 + "… (3)"]
+    assert not any(t.get_parse_math() for t in fig.texts)
