@@ -74,6 +74,7 @@ OLD_PLANS = {
     "example:bench_medium": "a2955b2e8cb40e8f",
     "example:bench_small": "33c9589cac3a4a32",
     "example:montreal": "a4ac4e86d290ab70",
+    "example:montreal_legend": "a4ac4e86d290ab70",
     "example:software_map": "e09663a818222d1c",
     "example:voronoi": "5813ff1576335ccf",
     "example:world": "8421a87d911deec3",

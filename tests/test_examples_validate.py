@@ -16,6 +16,7 @@ EXAMPLES = Path(__file__).parent.parent / "examples"
 OBJECTS = {
     "airports": 290,
     "montreal": 58,
+    "montreal_legend": 58,
     "voronoi": 400,
     "bench_small": 96,
     "bench_medium": 6693,

@@ -12,7 +12,8 @@ from functools import cache
 import numpy as np
 
 MATPLOTLIB_NAMES: dict[str, str] = {"viridis": "viridis", "magma": "magma", "rdbu": "RdBu"}
-"""mfpipe's continuous colormap names (the schema's) -> matplotlib's.
+"""mfpipe's own continuous colormap names -> matplotlib's; any other name is matplotlib's
+(mfpipe.schemas.layers checks it is one).
 
 viridis and magma (van der Walt, Smith, Firing; CC0) are perceptually uniform and sequential;
 rdbu is ColorBrewer's RdBu (Cynthia Brewer, Apache 2.0), diverging: red (low), white, blue
@@ -33,6 +34,82 @@ CATEGORICAL: np.ndarray = _hex(
 )  # fmt: skip
 """(9, 3) sRGB colours for categories, most frequent category first."""
 
+DEFAULT_LIMIT = 256
+"""Most categories the default palette colours; the rarer ones take the other colour."""
+CHROMA = (25.0, 80.0)
+"""CIELAB chroma of the default palette's added colours: under 25 a colour reads as grey (the
+missing and other colours); over 80 are neon primaries that Tableau 10 (chroma 22..72) lacks."""
+LIGHTNESS = (35.0, 85.0)
+"""CIELAB lightness of the added colours: not near black (shadow) nor white (background), as
+Tableau 10's (50..82)."""
+
+
+D65 = (0.95047, 1.0, 1.08883)
+"""CIE XYZ of the D65 white point (Y = 1), the white of sRGB."""
+SRGB_TO_XYZ = np.array(
+    [[0.412453, 0.357580, 0.180423], [0.212671, 0.715160, 0.072169], [0.019334, 0.119193, 0.950227]]
+)
+"""Linear sRGB -> CIE XYZ (D65), the matrix skimage.color uses."""
+
+
+def cielab(srgb: np.ndarray) -> np.ndarray:
+    """sRGB colours (K, 3) -> CIELAB (K, 3), D65, rounded to 1e-9 so that the palette's picks
+    do not hang on the last bits of a CPU's pow (np.float_power is libm's everywhere)."""
+    from mfpipe.srgb import srgb_to_linear
+
+    xyz = srgb_to_linear(srgb) @ SRGB_TO_XYZ.T / np.asarray(D65)
+    cube = np.where(
+        xyz > (6 / 29) ** 3,
+        np.float_power(np.maximum(xyz, 0.0), 1 / 3),
+        xyz / (3 * (6 / 29) ** 2) + 4 / 29,
+    )
+    lab = np.stack(
+        [116 * cube[:, 1] - 16, 500 * (cube[:, 0] - cube[:, 1]), 200 * (cube[:, 1] - cube[:, 2])],
+        axis=1,
+    )
+    return np.round(lab, 9)
+
+
+def _squared(lab: np.ndarray, colour: np.ndarray) -> np.ndarray:
+    """Squared CIE76 distances of the colours (K, 3) from one colour (3,), term by term."""
+    d = lab - colour
+    return d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1] + d[:, 2] * d[:, 2]
+
+
+@cache
+def default_palette(count: int) -> np.ndarray:
+    """(K, 3) sRGB colours for count categories: CATEGORICAL (K = 9 up to 9 categories), then
+    as many more as needed (K = count, at most DEFAULT_LIMIT), each the farthest in CIELAB
+    from all before it.
+
+    This is Glasbey et al.'s greedy construction (2007, "Colour displays for categorical
+    images"; colorcet's glasbey_category10 extends tab10 the same way): candidates on a 33^3
+    sRGB grid with chroma and lightness in bounds, each pick maximising its smallest CIE76
+    distance to the colours already chosen. The first colours are always Tableau 10's, so a
+    map with 9 categories or fewer is unchanged, and more categories only add colours (a prefix
+    of a longer palette). The smallest distance among the first 50 is 22.7 (ΔE76), 17 among
+    100, and 22.7 from the missing and other greys.
+    """
+    count = min(count, DEFAULT_LIMIT)
+    if count <= len(CATEGORICAL):
+        return CATEGORICAL
+    levels = np.linspace(0.0, 1.0, 33)
+    grid = np.stack(np.meshgrid(levels, levels, levels, indexing="ij"), axis=-1).reshape(-1, 3)
+    lab = cielab(grid)
+    chroma = np.hypot(lab[:, 1], lab[:, 2])
+    usable = (CHROMA[0] <= chroma) & (chroma <= CHROMA[1])
+    usable &= (LIGHTNESS[0] <= lab[:, 0]) & (lab[:, 0] <= LIGHTNESS[1])
+    grid, lab = grid[usable], lab[usable]
+    nearest = np.min([_squared(lab, c) for c in cielab(CATEGORICAL)], axis=0)
+    picks = []
+    for _ in range(count - len(CATEGORICAL)):
+        best = int(np.argmax(nearest))  # the first of equals: the same pick on every machine
+        picks.append(best)
+        nearest = np.minimum(nearest, _squared(lab, lab[best]))
+    table = np.concatenate([CATEGORICAL, grid[picks]])
+    table.flags.writeable = False
+    return table
+
 
 @cache
 def stops(name: str) -> np.ndarray:
@@ -43,7 +120,7 @@ def stops(name: str) -> np.ndarray:
     """
     import matplotlib
 
-    cmap = matplotlib.colormaps[MATPLOTLIB_NAMES[name]]
+    cmap = matplotlib.colormaps[MATPLOTLIB_NAMES.get(name, name)]
     table = np.asarray(cmap(np.arange(cmap.N)), np.float64)[:, :3]  # integers index the table
     table.flags.writeable = False
     return table
