@@ -21,7 +21,7 @@ from mfpipe.imageio import read_image
 from mfpipe.prepare import prepare_scene
 from mfpipe.render_file import legend_path, render_to_file
 from mfpipe.schemas.layers import MISSING_GREY, OTHER_GREY, ColorMapping, GeneratedLayer
-from mfpipe.sources.colormaps import CATEGORICAL, cielab, default_palette, sample
+from mfpipe.sources.colormaps import CATEGORICAL, default_palette, sample
 from mfpipe.sources.keys import CategoricalKey, ContinuousKey, HeightKey, LayerKeys, Swatch
 from mfpipe.srgb import srgb_to_linear
 
@@ -98,12 +98,6 @@ def test_fifty_categories_get_fifty_colours_far_apart_in_cielab() -> None:
     assert min(distances) > MIN_DELTA_E
     greys = lab(np.array([MISSING_GREY, OTHER_GREY]))
     assert np.linalg.norm(points[:, None] - greys[None], axis=2).min() > MIN_DELTA_E
-
-
-def test_the_palettes_cielab_is_skimages() -> None:
-    """mfpipe's CIELAB (libm pow, for the same picks on every machine) is skimage's to 2e-4."""
-    colours = np.random.default_rng(1).uniform(0.0, 1.0, (500, 3))
-    assert np.abs(cielab(colours) - lab(colours)).max() < 2e-4
 
 
 def test_fifty_category_map_renders_fifty_distinct_colours_and_lists_fifty_labels(

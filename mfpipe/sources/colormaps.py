@@ -44,30 +44,12 @@ LIGHTNESS = (35.0, 85.0)
 Tableau 10's (50..82)."""
 
 
-D65 = (0.95047, 1.0, 1.08883)
-"""CIE XYZ of the D65 white point (Y = 1), the white of sRGB."""
-SRGB_TO_XYZ = np.array(
-    [[0.412453, 0.357580, 0.180423], [0.212671, 0.715160, 0.072169], [0.019334, 0.119193, 0.950227]]
-)
-"""Linear sRGB -> CIE XYZ (D65), the matrix skimage.color uses."""
-
-
 def cielab(srgb: np.ndarray) -> np.ndarray:
-    """sRGB colours (K, 3) -> CIELAB (K, 3), D65, rounded to 1e-9 so that the palette's picks
-    do not hang on the last bits of a CPU's pow (np.float_power is libm's everywhere)."""
-    from mfpipe.srgb import srgb_to_linear
+    """sRGB colours (K, 3) -> CIELAB (K, 3), D65 (skimage), rounded to 1e-9 so that the
+    palette's picks do not hang on the last bits of a CPU's pow."""
+    from skimage.color import rgb2lab
 
-    xyz = srgb_to_linear(srgb) @ SRGB_TO_XYZ.T / np.asarray(D65)
-    cube = np.where(
-        xyz > (6 / 29) ** 3,
-        np.float_power(np.maximum(xyz, 0.0), 1 / 3),
-        xyz / (3 * (6 / 29) ** 2) + 4 / 29,
-    )
-    lab = np.stack(
-        [116 * cube[:, 1] - 16, 500 * (cube[:, 0] - cube[:, 1]), 200 * (cube[:, 1] - cube[:, 2])],
-        axis=1,
-    )
-    return np.round(lab, 9)
+    return np.round(rgb2lab(np.asarray(srgb, np.float64)), 9)
 
 
 def _squared(lab: np.ndarray, colour: np.ndarray) -> np.ndarray:
