@@ -12,29 +12,73 @@ import numpy as np
 
 from mfpipe import conventions as cv
 from mfpipe.contract import CameraSetup, PreparedScene
+from mfpipe.errors import SceneError
 from mfpipe.schemas import Camera, DepthOfField, Pipeline
 
 FRAME_FILL = 0.9
 """Auto framing: the data's bounding box fills this share of the image's half-extent."""
+SCENE_AZIMUTH = -55.0
+"""The auto azimuth of a scene that is not a map (a 3/4 view), degrees."""
+MAP_AZIMUTH = -90.0
+"""The auto azimuth of a map: the eye south of the target looking north, so north is up."""
+
+
+def _box_corners(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """(8, 4) homogeneous corners of the box [lo, hi]."""
+    return np.array(
+        [[x, y, z, 1.0] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])]
+    )
+
+
+def _plate(scene: PreparedScene, pipeline: Pipeline) -> np.ndarray | None:
+    """(4, 4) homogeneous corners of the ground plate (local frame), None without a ground.
+
+    The plate spans the x-y extent of everything drawn (the ground reaches beyond the data by
+    its margin) at its height: the lowest point drawn when auto (it lies under the data)."""
+    ground = pipeline.scene.ground
+    if ground is None:
+        return None
+    lo, hi = scene.bounds
+    z = lo[2] if ground.z == "auto" else float(ground.z) - scene.origin[2]
+    return np.array([[x, y, z, 1.0] for x in (lo[0], hi[0]) for y in (lo[1], hi[1])])
+
+
+def resolved_view(pipeline: Pipeline, scene: PreparedScene) -> tuple[float, str]:
+    """The azimuth (degrees) and the framing (scene, ground or fill) the camera's auto values
+    resolve to: a map (scene.crs set) is north-up with its ground plate inside the image."""
+    cam = pipeline.scene.camera
+    is_map = scene.crs is not None
+    azimuth = cam.azimuth if cam.azimuth != "auto" else MAP_AZIMUTH if is_map else SCENE_AZIMUTH
+    frame = cam.frame if cam.frame != "auto" else "ground" if is_map else "scene"
+    if frame != "scene" and pipeline.scene.ground is None:
+        frame = "scene"  # no plate to fit: the data's box
+    return float(azimuth), frame
+
+
+def camera_auto(pipeline: Pipeline, scene: PreparedScene) -> dict[str, object]:
+    """The camera's auto azimuth and frame as resolved (for the plan), when the eye is auto."""
+    cam = pipeline.scene.camera
+    if cam.eye != "auto":
+        return {}
+    azimuth, frame = resolved_view(pipeline, scene)
+    given = {"camera azimuth": (cam.azimuth, azimuth), "camera frame": (cam.frame, frame)}
+    return {name: value for name, (asked, value) in given.items() if asked == "auto"}
 
 
 def _fit_view(
     target: np.ndarray,
     direction: np.ndarray,
-    lo: np.ndarray,
-    hi: np.ndarray,
+    corners: np.ndarray,
     cam: Camera,
     aspect: float,
     radius: float,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Eye and target looking along -direction that centre the data's box and fill the view.
+    """Eye and target looking along -direction that centre the points and fill the view.
 
-    Bisects the eye distance at which all 8 corners fit FRAME_FILL of the image, then slides
-    the target in the view plane to centre the corners' projection; three rounds suffice.
+    Bisects the eye distance at which all corners (k, 4, homogeneous) fit FRAME_FILL of the
+    image, then slides the target in the view plane to centre the corners' projection; three
+    rounds suffice. radius bounds the points' distance from the target.
     """
-    corners = np.array(
-        [[x, y, z, 1.0] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])]
-    )
     proj = cv.perspective(cam.fov, aspect, 1e-3 * radius, 1e3 * radius)
     up = np.asarray(cam.up, np.float64)
     tan_half = math.tan(math.radians(cam.fov) / 2)
@@ -57,6 +101,49 @@ def _fit_view(
         shift = centre * far * tan_half * np.array([aspect, 1.0])
         target = target + shift[0] * view[0, :3] + shift[1] * view[1, :3]
     return target + far * direction, target
+
+
+def _fill_view(
+    target: np.ndarray,
+    direction: np.ndarray,
+    plate: np.ndarray,
+    cam: Camera,
+    aspect: float,
+    radius: float,
+) -> np.ndarray:
+    """The farthest eye along direction from the plate's centre whose image the plate covers.
+
+    The image is covered when the rays through its four corners meet the plate's plane inside
+    the plate; that holds close to the plate and stops at one distance, which is bisected.
+    A SceneError when even an eye on the plate sees past it (a corner ray at or above the
+    horizon: a low elevation or a wide field of view)."""
+    up = np.asarray(cam.up, np.float64)
+    tan_half = math.tan(math.radians(cam.fov) / 2)
+    lo, hi = plate[:, :2].min(axis=0), plate[:, :2].max(axis=0)
+    z = float(plate[0, 2])
+    corners = np.array([[sx * tan_half * aspect, sy * tan_half, -1.0]
+                        for sx in (-1, 1) for sy in (-1, 1)])  # fmt: skip
+
+    def covers(distance: float) -> bool:
+        eye = target + distance * direction
+        rays = corners @ cv.look_at(eye, target, up)[:3, :3]  # view -> world directions
+        down = rays[:, 2] < 0.0
+        if not down.all():
+            return False
+        hits = eye[:2] + ((z - eye[2]) / rays[:, 2])[:, None] * rays[:, :2]
+        return bool(np.all((hits >= lo) & (hits <= hi)))
+
+    near, far = 1e-6 * radius, 4.0 * radius / math.sin(math.atan(tan_half)) + radius
+    if not covers(near):
+        raise SceneError(
+            "camera frame: fill: the image's corners look past the ground plate (raise the "
+            "elevation or narrow the fov, or use frame: ground)",
+            ("scene", "camera", "frame"),
+        )
+    for _ in range(60):
+        middle = (near + far) / 2
+        near, far = (middle, far) if covers(middle) else (near, middle)
+    return target + near * direction
 
 
 DEPTH_MARGIN = 0.05
@@ -106,12 +193,23 @@ def camera_setup(pipeline: Pipeline, scene: PreparedScene) -> CameraSetup:
     radius = max(0.5 * float(np.linalg.norm(hi - lo)), 1e-6)
     target = (lo + hi) / 2 if cam.target == "auto" else np.asarray(cam.target) - scene.origin
     if cam.eye == "auto":
-        az, el = math.radians(cam.azimuth), math.radians(cam.elevation)
+        azimuth, frame = resolved_view(pipeline, scene)
+        az, el = math.radians(azimuth), math.radians(cam.elevation)
         direction = np.array(
             [math.cos(el) * math.cos(az), math.cos(el) * math.sin(az), math.sin(el)]
         )
-        eye, fitted = _fit_view(target, direction, lo, hi, cam, aspect, radius)
-        target = fitted if cam.target == "auto" else target
+        corners, plate = _box_corners(lo, hi), _plate(scene, pipeline)
+        if frame == "fill" and plate is not None:
+            if cam.target == "auto":
+                target = np.array([*(scene.bounds[:, :2].mean(axis=0)), plate[0, 2]])
+            eye = _fill_view(target, direction, plate, cam, aspect, radius)
+        else:
+            if frame == "ground" and plate is not None:
+                corners = np.vstack([corners, plate])
+                box = corners[:, :3].min(axis=0), corners[:, :3].max(axis=0)
+                radius = max(radius, 0.5 * float(np.linalg.norm(box[1] - box[0])))
+            eye, fitted = _fit_view(target, direction, corners, cam, aspect, radius)
+            target = fitted if cam.target == "auto" else target
     else:
         eye = np.asarray(cam.eye, np.float64) - scene.origin
     if np.allclose(eye, target):

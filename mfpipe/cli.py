@@ -109,6 +109,7 @@ def cmd_schema(args: argparse.Namespace) -> int:
 
 def cmd_plan(args: argparse.Namespace) -> int:
     """Print the passes, their per-frame inputs and the frame count n."""
+    from mfpipe.extent import scene_lines
     from mfpipe.plan import make_plan
     from mfpipe.prepare import prepare_scene
     from mfpipe.scheduler import with_overrides
@@ -132,6 +133,8 @@ def cmd_plan(args: argparse.Namespace) -> int:
     for p in summary["passes"]:
         inputs = ", ".join(p["inputs"]) or "-"
         print(f"  {p['name']:<11} {p['runs']:<13} per-frame inputs: {inputs:<16} {p['doc']}")
+    for line in scene_lines(summary["scene"]):
+        print(line)
     for note in summary["notes"]:
         print(f"note: {note}")
     return 0

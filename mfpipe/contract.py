@@ -31,6 +31,19 @@ class CameraSetup:
 
 
 @dataclass(frozen=True)
+class LayerExtent:
+    """One layer of a prepared scene as `mfpipe plan` lists it (world units, float64)."""
+
+    type: str
+    triangles: int
+    objects: int
+    bounds: np.ndarray
+    """(2, 3) min/max of the layer's triangles, world frame."""
+    height_range: tuple[float, float] | None = None
+    """The height range an auto height mapping resolved to; None when none is auto."""
+
+
+@dataclass(frozen=True)
 class PreparedScene:
     """Geometry ready for a backend, in a float64-re-centred frame (world = local + origin)."""
 
@@ -52,6 +65,13 @@ class PreparedScene:
     """(3,) float32 linear background colour."""
     notes: tuple[str, ...] = ()
     """The data notes (DataWarning messages) of building the layers, in order, each once."""
+    layers: tuple[LayerExtent, ...] = ()
+    """Each data layer's triangles and extent, in order (the ground is not a layer)."""
+    crs: str | None = None
+    """The projection the layers share (pyproj's text of it) when a layer was projected: the
+    scene is a map (north-up auto camera); None otherwise."""
+    lonlat_bounds: tuple[float, float, float, float] | None = None
+    """(west, south, east, north) degrees of a map's data; west > east across ±180°."""
 
     @property
     def triangle_count(self) -> int:
@@ -138,6 +158,8 @@ class Plan:
     notes: tuple[str, ...] = field(default_factory=tuple)
     uniforms: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
     """Per-pass uniforms the fields above do not name (a new effect's), by pass name."""
+    scene: Mapping[str, Any] = field(default_factory=dict)
+    """The scene's extent, layers and resolved auto values (mfpipe.extent.summary)."""
 
     def has(self, name: str) -> bool:
         """Whether the plan contains the pass."""
@@ -190,4 +212,5 @@ class Plan:
                 for p in self.passes
             ],
             "notes": list(self.notes),
+            "scene": dict(self.scene),
         }

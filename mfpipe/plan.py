@@ -15,8 +15,8 @@ from typing import Any
 import numpy as np
 
 from mfpipe import conventions as cv
-from mfpipe import effects
-from mfpipe.camera import camera_setup
+from mfpipe import effects, extent
+from mfpipe.camera import camera_auto, camera_setup
 from mfpipe.contract import FrameSamples, Pass, Plan, PreparedScene
 from mfpipe.effects import Context, EffectRule
 from mfpipe.schemas import Pipeline
@@ -157,18 +157,23 @@ def make_plan(pipeline: Pipeline, scene: PreparedScene) -> Plan:
     n = _frame_count(pipeline, varying, notes)
     camera = camera_setup(pipeline, scene)
     ctx = Context(pipeline, scene, n, frozenset(varying) if n > 1 else frozenset(), camera)
-    notes.extend(note for rule, effect in active if (note := rule.below_output(effect, ctx)))
+    for rule, effect in active:
+        if (invisible := rule.below_output(effect, ctx)) is not None:
+            warnings.warn(invisible, stacklevel=2)  # `mfpipe render` shows it, the plan notes it
+            notes.append(invisible)
     light = pipeline.scene.light
     samples = _still_samples(n, light.direction)
     for rule, effect in active:
         samples = dataclasses.replace(samples, **rule.samples(effect, ctx, samples))
     fields: dict[str, object] = {}
     uniforms: dict[str, dict] = {}
+    auto = camera_auto(pipeline, scene)
     for rule, effect in active:
         contributed = rule.uniforms(effect, ctx, samples)
         fields.update(contributed.fields)
         uniforms.update(contributed.passes)
         notes.extend(contributed.notes)
+        auto.update(contributed.auto)
     return Plan(
         size=pipeline.output.size,
         frames=n,
@@ -184,5 +189,6 @@ def make_plan(pipeline: Pipeline, scene: PreparedScene) -> Plan:
         background=scene.background,
         notes=tuple(notes),
         uniforms=uniforms,
+        scene=extent.summary(scene, auto),
         **fields,
     )

@@ -7,9 +7,11 @@ float32 has a step of 0.5 m at 5e6 m, far coarser than a sub-pixel offset.
 from __future__ import annotations
 
 import numpy as np
+from pyproj import CRS
 
 from mfpipe.contract import PreparedScene
 from mfpipe.errors import SceneError
+from mfpipe.extent import layer_extents, lonlat_bounds
 from mfpipe.schemas import Scene
 from mfpipe.sources import Triangles, build_layers
 from mfpipe.sources.notes import collected
@@ -52,7 +54,8 @@ def _ground(scene: Scene, data_bounds: np.ndarray) -> Triangles | None:
 
 def prepare_scene(scene: Scene) -> PreparedScene:
     """Build every layer, add the ground, re-centre in float64 and cast to float32."""
-    data, notes = _build_layers(scene)
+    parts, crs, notes = _build_layers(scene)
+    data = Triangles.concatenate(parts)
     if len(data.positions) == 0:
         raise SceneError("the scene has no triangles: every layer came out empty")
     if not np.isfinite(data.positions).all():
@@ -81,11 +84,15 @@ def prepare_scene(scene: Scene) -> PreparedScene:
         objects=data.objects,
         background=np.asarray(srgb_to_linear(scene.background), np.float32),
         notes=notes,
+        layers=layer_extents(scene.layers, parts),
+        crs=None if crs is None else crs.to_string(),
+        lonlat_bounds=None if crs is None else lonlat_bounds(flat, crs),
     )
 
 
-def _build_layers(scene: Scene) -> tuple[Triangles, tuple[str, ...]]:
-    """Every layer's triangles, and the data notes they gave (each once, in order)."""
+def _build_layers(scene: Scene) -> tuple[list[Triangles], CRS | None, tuple[str, ...]]:
+    """Every layer's triangles, the projection they share, and the data notes they gave (each
+    once, in order)."""
     with collected() as notes:
-        data = Triangles.concatenate(build_layers(scene.layers))
-    return data, tuple(dict.fromkeys(notes))
+        parts, crs = build_layers(scene.layers)
+    return parts, crs, tuple(dict.fromkeys(notes))

@@ -64,6 +64,8 @@ class Uniforms:
     """Uniforms of its passes that the Plan has no field for, by pass name (Plan.uniforms):
     a new effect needs no new Plan field."""
     notes: tuple[str, ...] = ()
+    auto: dict[str, float] = field(default_factory=dict)
+    """The values it resolved from `auto` (name -> world units), listed by `mfpipe plan`."""
 
 
 @dataclass(frozen=True)

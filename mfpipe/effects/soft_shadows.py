@@ -24,6 +24,7 @@ from mfpipe.effects.base import (
     Uniforms,
 )
 from mfpipe.kernels import disc_kernel
+from mfpipe.scale import SHADOW_BIAS_SHARE
 from mfpipe.schemas import Pipeline, SoftShadows
 
 STREAM = 2
@@ -117,8 +118,12 @@ class SoftShadowsRule(EffectRule):
         return {"light_dir": light_dir, "light_view_proj": light_matrices(light_dir, ctx.scene)}
 
     def uniforms(self, effect: SoftShadows, ctx: Context, samples: FrameSamples) -> Uniforms:
-        bias = shadow_bias(effect.bias, effect.map_size, ctx.scene_radius)
-        return Uniforms({"shadow_map_size": effect.map_size, **bias})
+        radius = ctx.scene_radius
+        given = effect.bias != "auto"
+        constant = float(effect.bias) if given else SHADOW_BIAS_SHARE * 2.0 * radius
+        bias = shadow_bias(constant, effect.map_size, radius)
+        auto = {} if given else {"soft_shadows bias": constant}
+        return Uniforms({"shadow_map_size": effect.map_size, **bias}, auto=auto)
 
     def no_op(self, effect: SoftShadows, pipeline: Pipeline) -> str | None:
         """The shadow test s scales only the sun term intensity * max(n.l, 0) * s, so with

@@ -8,9 +8,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from mfpipe.contract import FrameSamples, Pass
+from mfpipe.contract import FrameSamples, Pass, PreparedScene
 from mfpipe.effects.base import Context, EffectRule, Sweep, Uniforms
 from mfpipe.kernels import spiral_kernel
+from mfpipe.scale import SSAO_BIAS_SHARE, SSAO_RADIUS_SHARE, scene_scale
 from mfpipe.schemas import SSAO, Pipeline
 
 PREFIX_STREAM = 3
@@ -18,6 +19,19 @@ PREFIX_STREAM = 3
 
 LEAST_VISIBLE_RADIUS = 1.0
 """Pixels: an obscurance radius under this everywhere on screen reaches hardly any neighbour."""
+
+
+def radius_and_bias(effect: SSAO, scene: PreparedScene) -> tuple[float, float]:
+    """The radius and bias in world units: auto radius SSAO_RADIUS_SHARE of the scene scale
+    (the data's horizontal diagonal), auto bias SSAO_BIAS_SHARE of the radius; so obscurance,
+    a ratio of lengths, comes out the same for the same scene at any scale."""
+    radius = (
+        SSAO_RADIUS_SHARE * scene_scale(scene.data_bounds)
+        if effect.radius == "auto"
+        else float(effect.radius)
+    )
+    bias = SSAO_BIAS_SHARE * radius if effect.bias == "auto" else float(effect.bias)
+    return radius, bias
 
 
 def prefix_order(effect: SSAO, n: int) -> np.ndarray:
@@ -58,22 +72,23 @@ class SSAORule(EffectRule):
         return {"ssao": spiral}
 
     def uniforms(self, effect: SSAO, ctx: Context, samples: FrameSamples) -> Uniforms:
-        fields = {
-            "ssao_radius": effect.radius,
-            "ssao_bias": effect.bias,
-            "ssao_intensity": effect.intensity,
-        }
-        return Uniforms(fields)
+        radius, bias = radius_and_bias(effect, ctx.scene)
+        fields = {"ssao_radius": radius, "ssao_bias": bias, "ssao_intensity": effect.intensity}
+        auto = {f"ssao {name}": value for name, value in (("radius", radius), ("bias", bias))
+                if getattr(effect, name) == "auto"}
+        return Uniforms(fields, auto=auto)
 
     def no_op(self, effect: SSAO, pipeline: Pipeline) -> str | None:
         """ao = clamp(1 - intensity * sum_j o_j / m, 0, 1) multiplies the ambient term only, and
         o_j = 0 unless v.n > bias with |v| < radius: each case below gives ao * ambient exactly
-        as without SSAO (ao = 1, or ambient = 0)."""
+        as without SSAO (ao = 1, or ambient = 0). An auto bias is under its radius; a given bias
+        with an auto radius is not compared here (the radius needs the scene)."""
         if effect.intensity == 0.0:
             return "its intensity is 0, so ao = 1 everywhere"
         if pipeline.scene.light.ambient == 0.0:
             return "the light's ambient is 0, and ao only scales the ambient term"
-        if effect.bias >= effect.radius:
+        given = "auto" not in (effect.radius, effect.bias)
+        if given and effect.bias >= effect.radius:
             return (
                 f"its bias {effect.bias:g} >= its radius {effect.radius:g}: no sample within "
                 "the radius rises above the bias, so ao = 1 everywhere"
@@ -84,11 +99,12 @@ class SSAORule(EffectRule):
         """The radius on screen is radius * proj_scale / d, largest at the nearest depth."""
         assert ctx.camera is not None
         nearest, _ = ctx.view_depths()
-        pixels = effect.radius * ctx.camera.proj_scale / nearest
+        radius, _ = radius_and_bias(effect, ctx.scene)
+        pixels = radius * ctx.camera.proj_scale / nearest
         if pixels >= LEAST_VISIBLE_RADIUS:
             return None
         return (
-            f"ssao radius {effect.radius:g} is at most {pixels:.2g} px on screen (under "
+            f"ssao radius {radius:g} is at most {pixels:.2g} px on screen (under "
             f"{LEAST_VISIBLE_RADIUS:g} px): its samples barely leave their own pixel"
         )
 

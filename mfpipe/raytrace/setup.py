@@ -17,6 +17,7 @@ import numpy as np
 from mfpipe import conventions as cv
 from mfpipe.camera import camera_setup
 from mfpipe.contract import CameraSetup, PreparedScene
+from mfpipe.effects.ssao import radius_and_bias
 from mfpipe.schemas import Pipeline
 
 
@@ -42,29 +43,33 @@ class Model:
     background: np.ndarray = None  # type: ignore[assignment]
 
 
-def _antialiasing(model: Model, effect: object, pipeline: Pipeline) -> Model:
+def _antialiasing(model: Model, effect: object, pipeline: Pipeline, scene: PreparedScene) -> Model:
     """The pixel box instead of its centre: the box filter the jittered offsets converge to."""
     return replace(model, jitter=True)
 
 
-def _depth_of_field(model: Model, effect: object, pipeline: Pipeline) -> Model:
+def _depth_of_field(
+    model: Model, effect: object, pipeline: Pipeline, scene: PreparedScene
+) -> Model:
     """A thin lens of radius coc * focal distance, focused on the plane at the focal distance."""
     focal = model.camera.focal_distance
     return replace(model, lens_radius=effect.coc * focal, focal_distance=focal)
 
 
-def _soft_shadows(model: Model, effect: object, pipeline: Pipeline) -> Model:
+def _soft_shadows(model: Model, effect: object, pipeline: Pipeline, scene: PreparedScene) -> Model:
     """Visibility of the light's disc, uniform over the disc of the light's angular radius."""
     spread = math.tan(math.radians(pipeline.scene.light.angular_radius))
     return replace(model, shadows=True, light_spread=spread)
 
 
-def _ssao(model: Model, effect: object, pipeline: Pipeline) -> Model:
-    """World-space obscurance with the SSAO effect's radius, bias and intensity."""
-    return replace(model, occlusion=(effect.radius, effect.bias, effect.intensity))
+def _ssao(model: Model, effect: object, pipeline: Pipeline, scene: PreparedScene) -> Model:
+    """World-space obscurance with the SSAO effect's radius, bias (auto ones resolved as its
+    rule does) and intensity."""
+    radius, bias = radius_and_bias(effect, scene)
+    return replace(model, occlusion=(radius, bias, effect.intensity))
 
 
-MODELS: dict[str, Callable[[Model, object, Pipeline], Model]] = {
+MODELS: dict[str, Callable[[Model, object, Pipeline, PreparedScene], Model]] = {
     "antialiasing": _antialiasing,
     "depth_of_field": _depth_of_field,
     "soft_shadows": _soft_shadows,
@@ -94,5 +99,5 @@ def model(pipeline: Pipeline, scene: PreparedScene) -> Model:
     )
     for effect in pipeline.effects:
         if effect.enabled:
-            result = MODELS[effect.type](result, effect, pipeline)
+            result = MODELS[effect.type](result, effect, pipeline, scene)
     return result

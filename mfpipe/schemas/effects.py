@@ -46,14 +46,16 @@ class SSAO(Strict):
 
     type: Literal["ssao"] = "ssao"
     enabled: bool = Field(True, description="False keeps the entry but plans no SSAO pass.")
-    radius: float = Field(
-        1.0, gt=0.0, description="World-space radius of the obscurance hemisphere, world units."
+    radius: Annotated[float, Field(gt=0.0)] | Literal["auto"] = Field(
+        "auto",
+        description="World-space radius of the obscurance hemisphere, world units; auto: 4 % "
+        "of the scene scale (the horizontal diagonal of the data, mfpipe.scale).",
     )
     intensity: float = Field(2.0, ge=0.0, description="Strength of the obscurance (dimensionless).")
-    bias: float = Field(
-        0.01,
-        ge=0.0,
-        description="Offset along the normal that ignores self-occlusion, world units.",
+    bias: Annotated[float, Field(ge=0.0)] | Literal["auto"] = Field(
+        "auto",
+        description="Offset along the normal that ignores self-occlusion, world units; auto: "
+        "1 % of the radius.",
     )
     samples_per_frame: int = Field(
         8, ge=1, le=256, description="Spiral samples m taken in each frame (count)."
@@ -72,10 +74,10 @@ class SoftShadows(Strict):
     map_size: int = Field(
         2048, ge=16, le=16384, description="Width and height of the shadow map, texels."
     )
-    bias: float = Field(
-        0.05,
-        ge=0.0,
-        description="Constant depth offset against shadow acne, world units along the light. "
+    bias: Annotated[float, Field(ge=0.0)] | Literal["auto"] = Field(
+        "auto",
+        description="Constant depth offset against shadow acne, world units along the light "
+        "(auto: 1e-4 of the scene's diameter, which the light's map spans in depth). "
         "Each pixel also gets 0.75 texel of its own depth slope to the light (tan of the angle "
         "between its normal and the light, capped at 89 degrees), so 0 already keeps flat "
         "faces clean at any angle; more hides specks at creases and lets light leak at every "

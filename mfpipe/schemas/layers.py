@@ -156,8 +156,10 @@ class HeightMapping(Strict):
     """
 
     field: str = Field(description="Name of the numeric data field.")
-    range: tuple[PositiveSize, PositiveSize] = Field(
-        (0.0, 1.0), description="Heights at the domain's low and high ends, world units."
+    range: tuple[PositiveSize, PositiveSize] | Literal["auto"] = Field(
+        "auto",
+        description="Heights at the domain's low and high ends, world units; auto: 0 to 10 % "
+        "of the horizontal diagonal of the layer's footprint (mfpipe.scale).",
     )
     scale: Scale = Field(
         "linear", description="Transform before the linear map: linear, sqrt or log (base 10)."

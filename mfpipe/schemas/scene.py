@@ -35,11 +35,20 @@ class Camera(Strict):
     far: float | Literal["auto"] = Field(
         "auto", description="Far clip distance, world units (> near); auto: fitted to the scene."
     )
-    azimuth: float = Field(
-        -55.0, description="For auto eye: direction of view around z from +x, degrees."
+    azimuth: float | Literal["auto"] = Field(
+        "auto",
+        description="For auto eye: where the eye stands around the target, degrees from +x "
+        "about z (-90: south of it, looking north); auto: -90 for a map (a layer projected "
+        "from lon/lat: north up), -55 otherwise.",
     )
     elevation: float = Field(
         40.0, gt=0.0, lt=90.0, description="For auto eye: angle above the ground plane, degrees."
+    )
+    frame: Literal["auto", "scene", "ground", "fill"] = Field(
+        "auto",
+        description="For auto eye: what the view fits. scene: the data's bounding box; ground: "
+        "that and the ground plate's corners (the plate inside the image); fill: the plate "
+        "covers the whole image (its edges outside it); auto: ground for a map, scene otherwise.",
     )
 
     @field_validator("up")

@@ -5,6 +5,8 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 from typing import Any
 
+from pyproj import CRS
+
 from mfpipe.schemas import BoxesLayer, MeshLayer
 from mfpipe.schemas.layers import ExtrudeLayer, GeneratedLayer, TreemapLayer, VoronoiLayer
 from mfpipe.sources.boxes import boxes_layer
@@ -32,26 +34,28 @@ GEO_BUILDERS: dict[type, tuple[Callable[..., Any], Callable[..., Triangles]]] = 
 `request` for the scene's shared projection, the builder takes it and that CRS."""
 
 
-def build_layers(layers: Sequence[object]) -> list[Triangles]:
-    """Triangles of a scene's layers (float64 world coordinates, linear colours); the layers
-    with coordinates share one projection (see mfpipe.sources.projection)."""
+def build_layers(layers: Sequence[object]) -> tuple[list[Triangles], CRS | None]:
+    """Triangles of a scene's layers (float64 world coordinates, linear colours), and the one
+    projection the layers with coordinates share (None when no layer is projected; see
+    mfpipe.sources.projection)."""
     read = {
         k: GEO_BUILDERS[type(layer)][0](layer)
         for k, layer in enumerate(layers)
         if type(layer) in GEO_BUILDERS
     }
     target = scene_crs([located.request for located in read.values()])
-    return [
+    built = [
         GEO_BUILDERS[type(layer)][1](layer, read[k], target)
         if k in read
         else BUILDERS[type(layer)](layer)
         for k, layer in enumerate(layers)
     ]
+    return built, target
 
 
 def build_layer(layer: object) -> Triangles:
     """Triangles of one layer, as the only layer of its scene."""
-    return build_layers([layer])[0]
+    return build_layers([layer])[0][0]
 
 
 __all__ = ["BUILDERS", "GEO_BUILDERS", "DataWarning", "Triangles", "build_layer", "build_layers"]

@@ -12,6 +12,7 @@ from pyproj import CRS
 
 from mfpipe.errors import SceneError, about_field
 from mfpipe.schemas.layers import ExtrudeLayer, TableJoin
+from mfpipe.sources.auto_height import resolved_height
 from mfpipe.sources.geo import transverse_mercator
 from mfpipe.sources.mapping import colors, heights
 from mfpipe.sources.notes import note
@@ -159,7 +160,8 @@ def extrusion_triangles(layer: ExtrudeLayer, extrusion: Extrusion, target: CRS |
         records = _join(layer.join, records, source)
     table = from_records(source, records, lambda i: f"feature {polygons.numbers[i]}")
     with about_field("height", "field"):
-        height = heights(layer.height, table)
+        spec = resolved_height(layer.height, shapely.get_coordinates(geometries), source)
+        height = heights(spec, table)
     with about_field("color", "field"):
         colour = colors(layer.color, table)
     return prism_triangles(geometries, np.full(len(height), layer.base), height, colour)

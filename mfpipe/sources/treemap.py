@@ -6,6 +6,7 @@ import numpy as np
 
 from mfpipe.errors import SceneError, about_field
 from mfpipe.schemas.layers import TreemapLayer
+from mfpipe.sources.auto_height import resolved_height
 from mfpipe.sources.boxes import box_triangles
 from mfpipe.sources.hierarchy import read_tree
 from mfpipe.sources.layout import layout_tree, summed
@@ -92,7 +93,10 @@ def treemap_layer(layer: TreemapLayer) -> Triangles:
     leaf_z = (depth[leaves] * layer.level_height)[:, None]
     group_z = (depth[groups] * layer.level_height)[:, None]
     with about_field("height", "field"):
-        leaf_h = heights(layer.height, table)[leaf_drawn][:, None]
+        placed = np.concatenate([leaves, groups])
+        corners = np.vstack([rects[placed, :2], rects[placed, 2:]])
+        spec = resolved_height(layer.height, corners, table.source)
+        leaf_h = heights(spec, table)[leaf_drawn][:, None]
     origin = np.vstack([
         np.hstack([rects[leaves, :2], leaf_z]),
         np.hstack([rects[groups, :2], group_z]),

@@ -12,6 +12,7 @@ from scipy.spatial import QhullError, Voronoi
 
 from mfpipe.errors import SceneError, about_field
 from mfpipe.schemas.layers import CsvPoints, PointSource, VectorFile, VoronoiLayer
+from mfpipe.sources.auto_height import resolved_height
 from mfpipe.sources.mapping import colors, heights
 from mfpipe.sources.notes import note
 from mfpipe.sources.prisms import prism_triangles
@@ -247,7 +248,8 @@ def scatter_triangles(layer: VoronoiLayer, scatter: Scatter, target: CRS | None)
             "or narrower than the gap)"
         )
     with about_field("height", "field"):
-        height = heights(layer.height, table)
+        spec = resolved_height(layer.height, shapely.get_coordinates(cells), table.source)
+        height = heights(spec, table)
     with about_field("color", "field"):
         colour = colors(layer.color, table)
     return prism_triangles(cells, np.full(len(xy), layer.base), height, colour)

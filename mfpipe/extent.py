@@ -1,0 +1,109 @@
+"""The scene's extent as `mfpipe plan` shows it: world ranges, the projection and lon/lat
+bounds of a map, each layer's triangles, and the values `auto` defaults resolved to."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+from pyproj import CRS, Transformer
+
+from mfpipe.contract import LayerExtent, PreparedScene
+from mfpipe.scale import auto_height_range, scene_scale
+from mfpipe.schemas.layers import HeightMapping
+from mfpipe.sources import Triangles
+from mfpipe.sources.projection import LONLAT, centre
+
+LONLAT_SAMPLES = 20_000
+"""At most this many vertices are transformed back to lon/lat for a map's bounds."""
+
+
+def layer_extents(layers: Sequence[object], parts: Sequence[Triangles]) -> tuple[LayerExtent, ...]:
+    """Each layer's type, triangles, objects, world bounds and resolved auto height range
+    (computed from its footprint as the builders compute it: mfpipe.sources.auto_height)."""
+    extents = []
+    for layer, part in zip(layers, parts, strict=True):
+        flat = part.positions.reshape(-1, 3)
+        bounds = np.stack([flat.min(axis=0), flat.max(axis=0)]) if len(flat) else np.zeros((2, 3))
+        height = getattr(layer, "height", None)
+        auto = isinstance(height, HeightMapping) and height.range == "auto"
+        extents.append(
+            LayerExtent(
+                type=str(getattr(layer, "type", type(layer).__name__)),
+                triangles=len(part.positions),
+                objects=part.objects,
+                bounds=bounds,
+                height_range=auto_height_range(scene_scale(bounds[:, :2])) if auto else None,
+            )
+        )
+    return tuple(extents)
+
+
+def lonlat_bounds(points: np.ndarray, crs: CRS) -> tuple[float, float, float, float]:
+    """(west, south, east, north) degrees of world points (N, 2+) in crs; longitudes are taken
+    around their circular mean, so data across ±180° give west > east."""
+    step = max(1, len(points) // LONLAT_SAMPLES)
+    xy = np.asarray(points, np.float64)[::step, :2]
+    transformer = Transformer.from_crs(crs, LONLAT, always_xy=True)
+    lonlat = np.column_stack(transformer.transform(xy[:, 0], xy[:, 1], errcheck=False))
+    lonlat = lonlat[np.isfinite(lonlat).all(axis=1)]
+    lon0, _ = centre(lonlat)
+    relative = (lonlat[:, 0] - lon0 + 180.0) % 360.0 - 180.0
+
+    def wrapped(lon: float) -> float:
+        return (lon + 180.0) % 360.0 - 180.0
+
+    west, east = wrapped(lon0 + relative.min()), wrapped(lon0 + relative.max())
+    return west, float(lonlat[:, 1].min()), east, float(lonlat[:, 1].max())
+
+
+def summary(scene: PreparedScene, auto: dict[str, object]) -> dict:
+    """A JSON-ready summary: world ranges of the data, scale, projection and lon/lat bounds,
+    triangles per layer and in all (ground included), and the resolved auto values."""
+    lo, hi = scene.data_bounds + scene.origin
+    resolved = dict(auto)
+    for k, layer in enumerate(scene.layers):
+        if layer.height_range is not None:
+            resolved[f"layer {k + 1} ({layer.type}) height range"] = list(layer.height_range)
+    return {
+        "extent": {axis: [float(lo[i]), float(hi[i])] for i, axis in enumerate("xyz")},
+        "scale": scene_scale(scene.data_bounds),
+        "crs": scene.crs,
+        "lonlat": None if scene.lonlat_bounds is None else list(scene.lonlat_bounds),
+        "layers": [
+            {"type": layer.type, "triangles": layer.triangles, "objects": layer.objects}
+            for layer in scene.layers
+        ],
+        "triangles": scene.triangle_count,
+        "auto": resolved,
+    }
+
+
+def scene_lines(summary: dict) -> list[str]:
+    """The summary as `mfpipe plan` prints it: extent, projection, layers, auto values."""
+    ranges = ", ".join(
+        f"{axis} {lo:.6g} .. {hi:.6g}" for axis, (lo, hi) in summary["extent"].items()
+    )
+    lines = [
+        f"scene: {ranges} world units (scale {summary['scale']:.4g}: the data's "
+        "horizontal diagonal)"
+    ]
+    if summary["crs"] is not None:
+        lines.append(f"  projection: {summary['crs']}")
+    if summary["lonlat"] is not None:
+        west, south, east, north = summary["lonlat"]
+        lines.append(f"  lon/lat: {west:.4f} .. {east:.4f} E, {south:.4f} .. {north:.4f} N")
+    for k, layer in enumerate(summary["layers"]):
+        lines.append(
+            f"  layer {k + 1} ({layer['type']}): {layer['triangles']} triangles, "
+            f"{layer['objects']} objects"
+        )
+    lines.append(f"  triangles: {summary['triangles']} in all (ground included)")
+    for name, value in summary["auto"].items():
+        shown = (
+            " .. ".join(f"{v:.4g}" for v in value)
+            if isinstance(value, list)
+            else (f"{value:.4g}" if isinstance(value, float) else str(value))
+        )
+        lines.append(f"  auto {name}: {shown}")
+    return lines
