@@ -170,3 +170,105 @@ def test_plan_command_prints_extent_layers_and_auto_values(tmp_path, capsys) -> 
     assert main(["plan", str(path), "--json"]) == 0
     summary = json.loads(capsys.readouterr().out)["scene"]
     assert summary["triangles"] == triangles + 2 and summary["crs"] is None
+
+
+LONLAT = {"type": "inline", "x": [10.0, 10.6, 10.2, 10.9, 10.5], "y": [50.0, 50.1, 50.5, 50.6,
+          50.3], "fields": {"v": [1.0, 3.0, 2.0, 5.0, 4.0]}, "crs": "EPSG:4326"}  # fmt: skip
+
+
+def map_pipeline(**camera: object) -> dict:
+    """A Voronoi map of five lon/lat points (projected: a map), a wide output."""
+    layer = {"type": "voronoi", "points": LONLAT, "height": {"field": "v"}}
+    return {
+        "scene": {"layers": [layer], "camera": camera},
+        "frames": 1,
+        "output": {"size": [160, 90]},
+    }
+
+
+def window(plan, points: np.ndarray) -> np.ndarray:
+    """(k, 2) window coordinates (x right, y up, pixels) of local points."""
+    clip = np.c_[points, np.ones(len(points))] @ (plan.camera.proj @ plan.camera.view).T
+    return (clip[:, :2] / clip[:, 3:] + 1.0) / 2.0 * np.array(plan.size, np.float64)
+
+
+def plate_and_scene(data: dict):
+    """The plan and the prepared scene of a pipeline dict, and the ground plate's corners."""
+    pipeline = Pipeline.model_validate(data)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        scene = prepare_scene(pipeline.scene)
+        plan = make_plan(pipeline, scene)
+    lo, hi = scene.bounds
+    plate = np.array([[x, y, lo[2]] for x in (lo[0], hi[0]) for y in (lo[1], hi[1])])
+    return plan, scene, plate
+
+
+def test_a_map_is_north_up_with_its_ground_plate_inside_the_image() -> None:
+    """Data projected from lon/lat: the auto camera looks north (a point north of the centre
+    is drawn above it, one east of it to its right) and all four plate corners are inside."""
+    plan, scene, plate = plate_and_scene(map_pipeline())
+    assert scene.crs is not None and plan.scene["auto"]["camera frame"] == "ground"
+    assert plan.scene["auto"]["camera azimuth"] == -90.0
+    width, height = plan.size
+    corners = window(plan, plate)
+    assert np.all((corners >= 0.0) & (corners <= [width, height]))
+    centre = plan.camera.target
+    north, south, east = (window(plan, np.array([centre + d]))[0]
+                          for d in ([0, 1000.0, 0], [0, -1000.0, 0], [1000.0, 0, 0]))  # fmt: skip
+    assert north[1] > south[1] and abs(north[0] - south[0]) < 1e-6 * width
+    assert east[0] > window(plan, np.array([centre]))[0][0]
+    lon_lo, lat_lo, lon_hi, lat_hi = scene.lonlat_bounds
+    assert 9.9 < lon_lo < 10.0 < 10.9 < lon_hi < 11.0 and 49.9 < lat_lo < 50.0 < 50.6 < lat_hi
+
+
+def test_a_map_framed_by_its_data_alone_lets_the_plate_run_off() -> None:
+    """frame: scene (the former framing) puts plate corners outside the image; the data fit."""
+    plan, _, plate = plate_and_scene(map_pipeline(frame="scene"))
+    corners = window(plan, plate)
+    assert not np.all((corners >= 0.0) & (corners <= plan.size))
+
+
+def test_frame_fill_covers_the_image_with_the_plate() -> None:
+    """frame: fill: the rays of the image's corners meet the ground inside the plate, and the
+    plate's corners are outside the image."""
+    plan, _, plate = plate_and_scene(map_pipeline(frame="fill"))
+    eye = plan.camera.eye
+    tan_half = math.tan(math.radians(plan.camera.fov) / 2)
+    aspect = plan.size[0] / plan.size[1]
+    lo, hi = plate.min(axis=0), plate.max(axis=0)
+    for sx in (-1, 1):
+        for sy in (-1, 1):
+            ray = np.array([sx * tan_half * aspect, sy * tan_half, -1.0]) @ plan.camera.view[:3, :3]
+            hit = eye + (lo[2] - eye[2]) / ray[2] * ray
+            assert np.all(hit[:2] >= lo[:2]) and np.all(hit[:2] <= hi[:2])
+    corners = window(plan, plate)
+    assert not np.any(np.all((corners >= 0.0) & (corners <= plan.size), axis=1))
+
+
+def test_frame_fill_that_cannot_cover_the_image_is_a_clear_error() -> None:
+    """A corner ray above the horizon can never meet the plate: one line naming the field."""
+    data = map_pipeline(frame="fill", elevation=5.0, fov=60.0)
+    pipeline = Pipeline.model_validate(data)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        scene = prepare_scene(pipeline.scene)
+    with pytest.raises(mfpipe.errors.SceneError, match="frame: fill: the image's corners look"):
+        make_plan(pipeline, scene)
+
+
+def test_a_scene_that_is_not_a_map_keeps_its_three_quarter_view() -> None:
+    """No projection: azimuth -55 and the data's box framing, as before."""
+    plan = plan_of(voronoi_pipeline(1.0, frames=1))
+    assert plan.scene["auto"]["camera azimuth"] == -55.0
+    assert plan.scene["auto"]["camera frame"] == "scene"
+
+
+def test_plan_command_prints_a_maps_projection_and_lonlat_bounds(tmp_path, capsys) -> None:
+    """`mfpipe plan` of a map names its CRS and its lon/lat bounds."""
+    path = tmp_path / "map.json"
+    path.write_text(json.dumps(map_pipeline()))
+    assert main(["plan", str(path)]) == 0
+    out = capsys.readouterr().out
+    assert "  projection: +proj=laea" in out
+    assert "  lon/lat: 9.9" in out and " E, 49.9" in out
