@@ -13,7 +13,7 @@ from mfpipe.contract import PreparedScene
 from mfpipe.errors import SceneError
 from mfpipe.extent import layer_extents, lonlat_bounds
 from mfpipe.schemas import Scene
-from mfpipe.sources import Triangles, build_layers
+from mfpipe.sources import Triangles, build_scene_layers
 from mfpipe.sources.notes import collected
 from mfpipe.srgb import srgb_to_linear
 
@@ -94,5 +94,5 @@ def _build_layers(scene: Scene) -> tuple[list[Triangles], CRS | None, tuple[str,
     """Every layer's triangles, the projection they share, and the data notes they gave (each
     once, in order)."""
     with collected() as notes:
-        parts, crs = build_layers(scene.layers)
+        parts, crs = build_scene_layers(scene.layers)
     return parts, crs, tuple(dict.fromkeys(notes))

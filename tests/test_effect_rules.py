@@ -69,24 +69,25 @@ EDGE = {
 }
 """Small pipelines for each branch a rule takes (still effects, n = 1, orders and seeds)."""
 OLD_PLANS = {
-    "example:bench_large": "fe775c47f3eb980f",
-    "example:bench_medium": "a2955b2e8cb40e8f",
-    "example:bench_small": "33c9589cac3a4a32",
-    "example:montreal": "a4ac4e86d290ab70",
-    "example:software_map": "7afe853435e71647",
-    "example:voronoi": "5813ff1576335ccf",
-    "edge:nothing": "ad96a3b713f0c68f",
-    "edge:coc_zero": "dcf63c499f0cd1ab",
-    "edge:hard_light": "308b9ad597c70f5f",
-    "edge:ssao_sequential_seeded": "b2b9f67675389ba6",
-    "edge:kernels": "3a5868a5f12ee1bb",
-    "edge:one_frame": "45505472fe320c3c",
-    "edge:rgba8": "421e52cc9f75c424",
-    "edge:disabled": "2859d15a2d57c86c",
+    "example:bench_large": "f4aebad56854e41c",
+    "example:bench_medium": "e36011acbf9931e9",
+    "example:bench_small": "8ef869996e400ac7",
+    "example:montreal": "6ae8388d1b29062b",
+    "example:software_map": "f4e9ce18170a922e",
+    "example:voronoi": "6814ca13f1e3ad92",
+    "edge:nothing": "64ee1e4cbef04200",
+    "edge:coc_zero": "8c1af9947c9c34fd",
+    "edge:hard_light": "bd09624d59003944",
+    "edge:ssao_sequential_seeded": "e5ecf28b013a2351",
+    "edge:kernels": "e0e585b04a54e099",
+    "edge:one_frame": "7da5eb1c1783424f",
+    "edge:rgba8": "c44a5d83eedf0edb",
+    "edge:disabled": "e4e53fb35ea4c8e4",
 }
 """digest() of each case's plan as planned by make_plan's isinstance chain (commit a792171), on
 this machine, then with the kernels centred and Poisson thrown on the torus (48de32b) and the
-shadow bias's slope term (edd90a1); `python -m tests.test_effect_rules` prints the current ones."""
+shadow bias's slope term (edd90a1), then with the plan's scene summary and the scale-aware
+auto defaults (issue 17); `python -m tests.test_effect_rules` prints the current ones."""
 
 
 def edge_pipeline(name: str) -> dict:

@@ -179,13 +179,14 @@ def test_join_from_tsv_or_parquet_gives_the_csv_fields(tmp_path: Path, suffix: s
         table.to_csv(tmp_path / "t.tsv", index=False, sep="\t")
     else:
         table.to_parquet(tmp_path / "t.parquet")
-    spec = {"type": "extrude", "path": "d.geojson", "height": {"field": "votes", "range": [1, 9]}}
+    height = {"field": "votes", "range": [100, 900]}
+    spec = {"type": "extrude", "path": "d.geojson", "height": height}
     via_csv, other = (
         quiet([spec | {"join": {"path": f"t.{s}", "column": "key"}}], tmp_path)[0]
         for s in ("csv", suffix)
     )
     assert np.array_equal(via_csv.positions, other.positions)
-    assert via_csv.positions[..., 2].max() == 9.0
+    assert via_csv.positions[..., 2].max() == 900.0  # 1..9 m on 38 km would be noted as flat
 
 
 # --- projections -------------------------------------------------------------------------------

@@ -34,7 +34,7 @@ GEO_BUILDERS: dict[type, tuple[Callable[..., Any], Callable[..., Triangles]]] = 
 `request` for the scene's shared projection, the builder takes it and that CRS."""
 
 
-def build_layers(layers: Sequence[object]) -> tuple[list[Triangles], CRS | None]:
+def build_scene_layers(layers: Sequence[object]) -> tuple[list[Triangles], CRS | None]:
     """Triangles of a scene's layers (float64 world coordinates, linear colours), and the one
     projection the layers with coordinates share (None when no layer is projected; see
     mfpipe.sources.projection)."""
@@ -53,9 +53,22 @@ def build_layers(layers: Sequence[object]) -> tuple[list[Triangles], CRS | None]
     return built, target
 
 
+def build_layers(layers: Sequence[object]) -> list[Triangles]:
+    """Triangles of a scene's layers (see build_scene_layers)."""
+    return build_scene_layers(layers)[0]
+
+
 def build_layer(layer: object) -> Triangles:
     """Triangles of one layer, as the only layer of its scene."""
-    return build_layers([layer])[0][0]
+    return build_layers([layer])[0]
 
 
-__all__ = ["BUILDERS", "GEO_BUILDERS", "DataWarning", "Triangles", "build_layer", "build_layers"]
+__all__ = [
+    "BUILDERS",
+    "GEO_BUILDERS",
+    "DataWarning",
+    "Triangles",
+    "build_layer",
+    "build_layers",
+    "build_scene_layers",
+]
