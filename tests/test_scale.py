@@ -272,3 +272,13 @@ def test_plan_command_prints_a_maps_projection_and_lonlat_bounds(tmp_path, capsy
     out = capsys.readouterr().out
     assert "  projection: +proj=laea" in out
     assert "  lon/lat: 9.9" in out and " E, 49.9" in out
+
+
+def test_render_prints_the_invisible_effect_warning(tmp_path, capsys) -> None:
+    """`mfpipe render` shows the warning as one line on stderr."""
+    data = voronoi_pipeline(1.0, effects=[{"type": "ssao", "radius": 1e-4}], frames=1)
+    data["output"] = {"size": [32, 24], "path": str(tmp_path / "out.png")}
+    path = tmp_path / "p.json"
+    path.write_text(json.dumps(data))
+    assert main(["render", "-q", str(path)]) == 0
+    assert "mfpipe: warning: ssao radius 0.0001 is at most" in capsys.readouterr().err
