@@ -282,3 +282,43 @@ def test_render_prints_the_invisible_effect_warning(tmp_path, capsys) -> None:
     path.write_text(json.dumps(data))
     assert main(["render", "-q", str(path)]) == 0
     assert "mfpipe: warning: ssao radius 0.0001 is at most" in capsys.readouterr().err
+
+
+def test_extrude_and_treemap_heights_are_auto_shares_of_their_footprint(tmp_path) -> None:
+    """The auto range is 0 .. 10 % of each layer's footprint diagonal: an extruded lon/lat
+    square (projected, metres) and a treemap's leaves, the largest value at the top."""
+    square = [[[10.0, 50.0], [10.1, 50.0], [10.1, 50.1], [10.0, 50.1], [10.0, 50.0]]]
+    features = [
+        {
+            "type": "Feature",
+            "properties": {"v": v},
+            "geometry": {"type": "Polygon", "coordinates": square},
+        }
+        for v in (1.0, 3.0)
+    ]
+    (tmp_path / "d.geojson").write_text(
+        json.dumps({"type": "FeatureCollection", "features": features})
+    )
+    tree = {"name": "root", "children": [{"name": "a", "v": 1.0}, {"name": "b", "v": 4.0}]}
+    (tmp_path / "t.json").write_text(json.dumps(tree))
+    layers = [
+        {"type": "extrude", "path": str(tmp_path / "d.geojson"), "height": {"field": "v"}},
+        {
+            "type": "treemap",
+            "source": {"type": "json", "path": str(tmp_path / "t.json")},
+            "area": None,
+            "height": {"field": "v"},
+            "level_height": 0.0,
+            "size": [300.0, 400.0],
+        },
+    ]
+    for layer in layers:
+        pipeline = Pipeline.model_validate({"scene": {"layers": [layer]}})
+        with warnings.catch_warnings():
+            warnings.simplefilter("error", DataWarning)
+            scene = prepare_scene(pipeline.scene)
+        (extent,) = scene.layers
+        footprint = math.hypot(*(extent.bounds[1, :2] - extent.bounds[0, :2]))
+        assert extent.height_range == pytest.approx((0.0, HEIGHT_SHARE * footprint))
+        assert extent.bounds[1, 2] == pytest.approx(HEIGHT_SHARE * footprint)
+    assert footprint == pytest.approx(500.0, rel=0.01)  # the 300 x 400 map, less padding
