@@ -12,10 +12,17 @@ from mfpipe.contract import LayerExtent, PreparedScene
 from mfpipe.scale import auto_height_range, scene_scale
 from mfpipe.schemas.layers import HeightMapping
 from mfpipe.sources import Triangles
-from mfpipe.sources.projection import LONLAT, centre
+from mfpipe.sources.projection import LONLAT
 
 LONLAT_SAMPLES = 20_000
 """At most this many vertices are transformed back to lon/lat for a map's bounds."""
+LARGEST_TRIANGLES = 2_000
+"""The largest triangles whose edges are sampled too for a map's lon/lat bounds."""
+EDGE_STEPS = 16
+"""Points along each sampled edge."""
+WORLD_SPAN = 340.0
+"""Degrees of longitude beyond which a map's bounds read -180 .. 180 (the whole circle; the
+gaps left are the sampling's, not the data's)."""
 
 
 def layer_extents(layers: Sequence[object], parts: Sequence[Triangles]) -> tuple[LayerExtent, ...]:
@@ -39,21 +46,35 @@ def layer_extents(layers: Sequence[object], parts: Sequence[Triangles]) -> tuple
     return tuple(extents)
 
 
-def lonlat_bounds(points: np.ndarray, crs: CRS) -> tuple[float, float, float, float]:
-    """(west, south, east, north) degrees of world points (N, 2+) in crs; longitudes are taken
-    around their circular mean, so data across ±180° give west > east."""
-    step = max(1, len(points) // LONLAT_SAMPLES)
-    xy = np.asarray(points, np.float64)[::step, :2]
+def _samples(triangles: np.ndarray) -> np.ndarray:
+    """(N, 2) x-y points that outline the triangles (F, 3, 3): up to LONLAT_SAMPLES vertices,
+    and the edges of the LARGEST_TRIANGLES largest triangles at EDGE_STEPS points each (a
+    Voronoi cell a continent wide has few vertices, and a gap between them is not a gap in
+    the data)."""
+    flat = triangles.reshape(-1, 3)
+    vertices = flat[:: max(1, len(flat) // LONLAT_SAMPLES), :2]
+    cross = np.cross(triangles[:, 1] - triangles[:, 0], triangles[:, 2] - triangles[:, 0])
+    largest = triangles[np.argsort(-np.linalg.norm(cross, axis=1))[:LARGEST_TRIANGLES], :, :2]
+    t = np.linspace(0.0, 1.0, EDGE_STEPS)[None, None, :, None]
+    starts, ends = largest[:, :, None], np.roll(largest, -1, axis=1)[:, :, None]
+    return np.vstack([vertices, (starts + t * (ends - starts)).reshape(-1, 2)])
+
+
+def lonlat_bounds(triangles: np.ndarray, crs: CRS) -> tuple[float, float, float, float]:
+    """(west, south, east, north) degrees of world triangles (F, 3, 3) in crs. The longitudes
+    run east from west to east around the circle, leaving out its largest gap without data,
+    so data across ±180° give west > east (170 .. -170: 20 degrees wide); data reaching round
+    more than WORLD_SPAN degrees give -180 .. 180."""
+    xy = _samples(np.asarray(triangles, np.float64))
     transformer = Transformer.from_crs(crs, LONLAT, always_xy=True)
     lonlat = np.column_stack(transformer.transform(xy[:, 0], xy[:, 1], errcheck=False))
     lonlat = lonlat[np.isfinite(lonlat).all(axis=1)]
-    lon0, _ = centre(lonlat)
-    relative = (lonlat[:, 0] - lon0 + 180.0) % 360.0 - 180.0
-
-    def wrapped(lon: float) -> float:
-        return (lon + 180.0) % 360.0 - 180.0
-
-    west, east = wrapped(lon0 + relative.min()), wrapped(lon0 + relative.max())
+    lon = np.sort((lonlat[:, 0] + 180.0) % 360.0 - 180.0)
+    gaps = np.diff(np.append(lon, lon[0] + 360.0))  # gap k: from lon[k] east to the next
+    widest = int(np.argmax(gaps))
+    west, east = float(lon[(widest + 1) % len(lon)]), float(lon[widest])
+    if gaps[widest] < 360.0 - WORLD_SPAN:
+        west, east = -180.0, 180.0
     return west, float(lonlat[:, 1].min()), east, float(lonlat[:, 1].max())
 
 

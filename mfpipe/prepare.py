@@ -86,7 +86,7 @@ def prepare_scene(scene: Scene) -> PreparedScene:
         notes=notes,
         layers=layer_extents(scene.layers, parts),
         crs=None if crs is None else crs.to_string(),
-        lonlat_bounds=None if crs is None else lonlat_bounds(flat, crs),
+        lonlat_bounds=None if crs is None else lonlat_bounds(data.positions, crs),
     )
 
 

@@ -322,3 +322,24 @@ def test_extrude_and_treemap_heights_are_auto_shares_of_their_footprint(tmp_path
         assert extent.height_range == pytest.approx((0.0, HEIGHT_SHARE * footprint))
         assert extent.bounds[1, 2] == pytest.approx(HEIGHT_SHARE * footprint)
     assert footprint == pytest.approx(500.0, rel=0.01)  # the 300 x 400 map, less padding
+
+
+@pytest.mark.parametrize(
+    ("lons", "west", "east"),
+    [
+        ([170, 175, 179, -179, -175, -170], (166, 170), (-170, -166)),  # across ±180°
+        ([-170, -90, 0, 90, 170, 175, -175], (-180, -180), (180, 180)),  # the world
+    ],
+)
+def test_a_maps_lonlat_bounds_leave_out_the_widest_gap(lons, west, east) -> None:
+    """Data across ±180° read west > east (not -179 .. 179); world data -180 .. 180."""
+    lats = [50.0 + k for k in range(len(lons))]
+    points = {"type": "inline", "x": lons, "y": lats, "crs": "EPSG:4326"}
+    pipeline = Pipeline.model_validate(
+        {"scene": {"layers": [{"type": "voronoi", "points": points}]}}
+    )
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        got_west, south, got_east, north = prepare_scene(pipeline.scene).lonlat_bounds
+    assert west[0] <= got_west <= west[1] and east[0] <= got_east <= east[1]
+    assert south < 50.0 and north > lats[-1]
