@@ -108,8 +108,9 @@ def cmd_schema(args: argparse.Namespace) -> int:
 
 
 def cmd_plan(args: argparse.Namespace) -> int:
-    """Print the passes, their per-frame inputs, the frame count n and the legend."""
+    """Print the passes, their per-frame inputs, the frame count n, the scene and the legend."""
     from mfpipe import legend
+    from mfpipe.extent import scene_lines
     from mfpipe.plan import make_plan
     from mfpipe.prepare import prepare_scene
     from mfpipe.scheduler import with_overrides
@@ -134,6 +135,8 @@ def cmd_plan(args: argparse.Namespace) -> int:
     for p in summary["passes"]:
         inputs = ", ".join(p["inputs"]) or "-"
         print(f"  {p['name']:<11} {p['runs']:<13} per-frame inputs: {inputs:<16} {p['doc']}")
+    for line in scene_lines(summary["scene"]):
+        print(line)
     for note in summary["notes"]:
         print(f"note: {note}")
     print("\n".join(legend.lines(scene.keys)))

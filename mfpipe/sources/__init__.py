@@ -6,6 +6,8 @@ import dataclasses
 from collections.abc import Callable, Sequence
 from typing import Any
 
+from pyproj import CRS
+
 from mfpipe.schemas import BoxesLayer, MeshLayer
 from mfpipe.schemas.layers import ExtrudeLayer, GeneratedLayer, TreemapLayer, VoronoiLayer
 from mfpipe.sources.boxes import boxes_layer
@@ -34,10 +36,10 @@ GEO_BUILDERS: dict[type, tuple[Callable[..., Any], Callable[..., Triangles]]] = 
 `request` for the scene's shared projection, the builder takes it and that CRS."""
 
 
-def build_layers(layers: Sequence[object]) -> list[Triangles]:
+def build_scene_layers(layers: Sequence[object]) -> tuple[list[Triangles], CRS | None]:
     """Triangles of a scene's layers (float64 world coordinates, linear colours), each with
-    the legend keys its mappings recorded; the layers with coordinates share one projection
-    (see mfpipe.sources.projection)."""
+    the legend keys its mappings recorded, and the one projection the layers with
+    coordinates share (None when no layer is projected; see mfpipe.sources.projection)."""
     read = {
         k: GEO_BUILDERS[type(layer)][0](layer)
         for k, layer in enumerate(layers)
@@ -53,7 +55,12 @@ def build_layers(layers: Sequence[object]) -> list[Triangles]:
                 triangles = BUILDERS[type(layer)](layer)
         found = layer_keys(k, getattr(layer, "type", type(layer).__name__), keys)
         built.append(dataclasses.replace(triangles, keys=(found,)) if found else triangles)
-    return built
+    return built, target
+
+
+def build_layers(layers: Sequence[object]) -> list[Triangles]:
+    """Triangles of a scene's layers (see build_scene_layers)."""
+    return build_scene_layers(layers)[0]
 
 
 def build_layer(layer: object) -> Triangles:
@@ -61,4 +68,12 @@ def build_layer(layer: object) -> Triangles:
     return build_layers([layer])[0]
 
 
-__all__ = ["BUILDERS", "GEO_BUILDERS", "DataWarning", "Triangles", "build_layer", "build_layers"]
+__all__ = [
+    "BUILDERS",
+    "GEO_BUILDERS",
+    "DataWarning",
+    "Triangles",
+    "build_layer",
+    "build_layers",
+    "build_scene_layers",
+]

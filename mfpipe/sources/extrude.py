@@ -12,6 +12,7 @@ from pyproj import CRS
 
 from mfpipe.errors import SceneError, about_field
 from mfpipe.schemas.layers import ExtrudeLayer
+from mfpipe.sources.auto_height import resolved_height
 from mfpipe.sources.geo import transverse_mercator
 from mfpipe.sources.joins import join_table, read_keyed
 from mfpipe.sources.mapping import colors, heights
@@ -121,7 +122,8 @@ def extrusion_triangles(layer: ExtrudeLayer, extrusion: Extrusion, target: CRS |
     if layer.join is not None:
         table = join_table(layer.join, read_keyed(layer.join), table, ("feature", "features"))
     with about_field("height", "field"):
-        height = heights(layer.height, table)
+        spec = resolved_height(layer.height, shapely.get_coordinates(geometries), source)
+        height = heights(spec, table)
     with about_field("color", "field"):
         colour = colors(layer.color, table)
     return prism_triangles(geometries, np.full(len(height), layer.base), height, colour)
