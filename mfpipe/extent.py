@@ -85,7 +85,7 @@ def summary(scene: PreparedScene, auto: dict[str, object]) -> dict:
     resolved = dict(auto)
     for k, layer in enumerate(scene.layers):
         if layer.height_range is not None:
-            resolved[f"layer {k + 1} ({layer.type}) height range"] = list(layer.height_range)
+            resolved[f"layer {k} ({layer.type}) height range"] = list(layer.height_range)
     return {
         "extent": {axis: [float(lo[i]), float(hi[i])] for i, axis in enumerate("xyz")},
         "scale": scene_scale(scene.data_bounds),
@@ -116,7 +116,7 @@ def scene_lines(summary: dict) -> list[str]:
         lines.append(f"  lon/lat: {west:.4f} .. {east:.4f} E, {south:.4f} .. {north:.4f} N")
     for k, layer in enumerate(summary["layers"]):
         lines.append(
-            f"  layer {k + 1} ({layer['type']}): {layer['triangles']} triangles, "
+            f"  layer {k} ({layer['type']}): {layer['triangles']} triangles, "
             f"{layer['objects']} objects"
         )
     lines.append(f"  triangles: {summary['triangles']} in all (ground included)")

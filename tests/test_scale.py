@@ -86,7 +86,7 @@ def test_auto_lengths_are_shares_of_the_scene_scale(scale: float) -> None:
     assert plan.ssao_radius == pytest.approx(SSAO_RADIUS_SHARE * diagonal)
     assert plan.ssao_bias == pytest.approx(SSAO_BIAS_SHARE * plan.ssao_radius)
     assert plan.shadow_bias == pytest.approx(SHADOW_BIAS_SHARE + SHADOW_ROUNDING)
-    low, high = plan.scene["auto"]["layer 1 (voronoi) height range"]
+    low, high = plan.scene["auto"]["layer 0 (voronoi) height range"]
     assert (low, high) == pytest.approx((0.0, HEIGHT_SHARE * diagonal))
     assert plan.scene["extent"]["z"][1] == pytest.approx(high)  # the tallest cell reaches it
 
@@ -163,10 +163,10 @@ def test_plan_command_prints_extent_layers_and_auto_values(tmp_path, capsys) -> 
     (x0, x1), (y0, y1) = plan.scene["extent"]["x"], plan.scene["extent"]["y"]
     assert f"scene: x {x0:.6g} .. {x1:.6g}, y {y0:.6g} .. {y1:.6g}, z 0 .. " in out
     assert (x0, x1, y0, y1) == pytest.approx((-2000, 42000, -2000, 32000))
-    assert f"layer 1 (voronoi): {triangles} triangles, 6 objects" in out
+    assert f"layer 0 (voronoi): {triangles} triangles, 6 objects" in out
     assert f"triangles: {triangles + 2} in all (ground included)" in out
     assert f"auto ssao radius: {plan.ssao_radius:.4g}" in out
-    assert "auto layer 1 (voronoi) height range: 0 .. " in out
+    assert "auto layer 0 (voronoi) height range: 0 .. " in out
     assert main(["plan", str(path), "--json"]) == 0
     summary = json.loads(capsys.readouterr().out)["scene"]
     assert summary["triangles"] == triangles + 2 and summary["crs"] is None
