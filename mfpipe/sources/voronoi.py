@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import shapely
-from pyproj import CRS
+from pyproj import CRS, Transformer
 from scipy.spatial import QhullError, Voronoi
 
 from mfpipe.errors import SceneError, about_field
@@ -208,8 +208,18 @@ def read_scatter(layer: VoronoiLayer) -> Scatter:
     if layer.projection == "auto" and crs is not None:
         lonlat = to_lonlat(shapely.points(xy), crs)
         if boundary is not None and boundary_crs is not None:
-            lonlat = np.vstack([lonlat, to_lonlat(np.array([boundary]), boundary_crs)])
+            outline = to_lonlat(np.array([boundary]), boundary_crs)
+            lonlat = np.vstack([_inside(lonlat, boundary, boundary_crs), outline])
     return Scatter(xy, table, crs, boundary, boundary_crs, Request(layer.projection, lonlat))
+
+
+def _inside(lonlat: np.ndarray, boundary: shapely.Geometry, crs: CRS) -> np.ndarray:
+    """The lon/lat points within the boundary (or on it): auto fits the map to what it shows,
+    so far points outside it (a territory across an ocean) make no cell and move no centre."""
+    x, y = lonlat[:, 0], lonlat[:, 1]
+    if not crs.equals(LONLAT, ignore_axis_order=True):
+        x, y = Transformer.from_crs(LONLAT, crs, always_xy=True).transform(x, y, errcheck=False)
+    return lonlat[shapely.intersects_xy(boundary, x, y)]
 
 
 def _placed(
