@@ -22,6 +22,7 @@ OBJECTS = {
     "bench_medium": 6693,
     "bench_large": 22840,
     "world": 177,
+    "us_airports": 3299,
 }
 """Data objects each example must show (the software map's count follows the tree)."""
 NAMES = sorted(p.stem for p in EXAMPLES.glob("*.yaml"))
@@ -52,6 +53,12 @@ def test_example_scene_builds_from_the_committed_data(name: str) -> None:
         "voronoi": ["8 of 400 values of 'price' are missing"],  # prices on request
         "airports": ["3 of 290 values of 'state' are missing"],  # Palau, Yap, Tinian
         "world": ["repaired 2 invalid polygons"],  # Sudan and Mozambique in Natural Earth 1:110m
+        "us_airports": [
+            # 62 off Natural Earth's coarse outline (PR, VI, GU, CQ, AS, Palau, Yap, Thailand,
+            # islands), 15 whose cells are narrower than the 8 km gap
+            "77 of 3376 points have no cell (outside the boundary",
+            "12 of 3376 values of 'state' are missing",  # 8 in the US (4 air bases), 4 abroad
+        ],
     }
     if name in known:
         assert len(notes) == len(known[name])
@@ -84,8 +91,21 @@ def test_airport_reach_script_reproduces_the_committed_boundary(tmp_path: Path) 
     assert (tmp_path / "reach.geojson").read_bytes() == committed
 
 
+def test_us_boundary_script_reproduces_the_committed_boundary(tmp_path: Path) -> None:
+    import importlib.util
+
+    script = EXAMPLES / "data" / "make_us_boundary.py"
+    spec = importlib.util.spec_from_file_location("us_boundary", script)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    module.main(path=tmp_path / "us.geojson")
+    committed = (EXAMPLES / "data" / "us-boundary.geojson").read_bytes()
+    assert (tmp_path / "us.geojson").read_bytes() == committed
+
+
 @pytest.mark.parametrize(
-    "name", ["montreal", "software_map", "voronoi", "bench_small", "world", "airports"]
+    "name",
+    ["montreal", "software_map", "voronoi", "bench_small", "world", "airports", "us_airports"],
 )
 def test_example_renders(name: str, backend: str) -> None:
     """A small, short render of the example shows its scene (not just background)."""
