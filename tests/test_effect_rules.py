@@ -75,7 +75,8 @@ OLD_PLANS = {
     "example:bench_small": "33c9589cac3a4a32",
     "example:montreal": "a4ac4e86d290ab70",
     "example:montreal_legend": "a4ac4e86d290ab70",
-    "example:software_map": "e09663a818222d1c",
+    "example:software_map": "001e430fa8556106",
+    "example:us_airports": "941a75339db4189c",
     "example:voronoi": "5813ff1576335ccf",
     "example:world": "8421a87d911deec3",
     "edge:nothing": "ad96a3b713f0c68f",
@@ -90,7 +91,8 @@ OLD_PLANS = {
 """digest() of each case's plan as planned by make_plan's isinstance chain (commit a792171), on
 this machine, then with the kernels centred and Poisson thrown on the torus (48de32b) and the
 shadow bias's slope term (edd90a1); software_map again when examples/data took the world and
-airport files (its scene maps that folder), and airports and world added with them;
+airport files (its scene maps that folder), and airports and world added with them; software_map
+again when examples/data took the US airports and boundary, and us_airports added with them;
 `python -m tests.test_effect_rules` prints the current ones."""
 
 
