@@ -88,6 +88,8 @@ OLD_PLANS = {
 this machine, then with the kernels centred and Poisson thrown on the torus (48de32b) and the
 shadow bias's slope term (edd90a1), then with the plan's scene summary and the scale-aware
 auto defaults (issue 17); `python -m tests.test_effect_rules` prints the current ones."""
+    "example:us_airports": "941a75339db4189c",
+again when examples/data took the US airports and boundary, and us_airports added with them;
 
 
 def edge_pipeline(name: str) -> dict:
