@@ -178,6 +178,8 @@ def cmd_view(args: argparse.Namespace) -> int:
         browser=not args.no_browser,
         size=args.size,
         frames=args.frames,
+        source=Path(args.pipeline) if args.pipeline else None,
+        save_dir=Path(args.save_dir),
     )
     return 0
 
@@ -339,6 +341,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-browser", action="store_true", help="print the URL, open no browser")
     p.add_argument("--frames", type=_frames, help="override the frame count n")
     p.add_argument("--size", type=_size, help="override the output size, WxH")
+    p.add_argument(
+        "--save-dir", default=".", help="folder the page's saves go to (view-001.png, ...)"
+    )
     p = add("compare", cmd_compare, "render on several backends and compare the results")
     p.add_argument("pipeline", nargs="?", metavar="PIPELINE")
     p.add_argument("--backends", type=_names, help="comma-separated, default: the pipeline's list")

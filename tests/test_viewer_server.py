@@ -66,9 +66,15 @@ def served(backend: str, test: Callable[[TestClient, View], Awaitable[None]]) ->
     asyncio.run(main())
 
 
+STATE = frozenset({"controls", "file_ok"})
+"""Messages that tell a page the view's state (sent on connecting and when it changes)."""
+
+
 async def next_frame(ws: ClientWebSocketResponse) -> tuple[dict[str, Any], bytes]:
-    """The next frame's metadata and image bytes."""
+    """The next frame's metadata and image bytes (state messages before it passed over)."""
     meta = json.loads(await ws.receive_str(timeout=60))
+    while meta["type"] in STATE:
+        meta = json.loads(await ws.receive_str(timeout=60))
     assert meta["type"] == "frame", meta
     return meta, await ws.receive_bytes(timeout=60)
 

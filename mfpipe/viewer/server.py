@@ -1,7 +1,8 @@
 """The viewer's HTTP side: the page and a WebSocket, both behind a random token in the URL.
 
 Only two routes exist (/ and /ws), so no file outside the viewer's own page is served; a
-request without the token gets 403. The server binds 127.0.0.1 unless a host is given.
+request without the token gets 403. The server binds 127.0.0.1 unless a host is given. With a
+pipeline file to watch, each save of it is loaded and rendered (or its error shown).
 """
 
 from __future__ import annotations
@@ -14,12 +15,15 @@ import secrets
 import sys
 import webbrowser
 from importlib import resources
+from pathlib import Path
 from typing import Any
 
 from aiohttp import WSMsgType, web
 
+from mfpipe.errors import MfpipeError
 from mfpipe.schemas import Pipeline
 from mfpipe.viewer.view import Frame, Page, View
+from mfpipe.viewer.watch import saves
 
 VIEW = web.AppKey("view", View)
 TOKEN = web.AppKey("token", str)
@@ -56,7 +60,13 @@ async def socket(request: web.Request) -> web.WebSocketResponse:
             await ws.send_str(json.dumps(frame.meta))
             await ws.send_bytes(frame.data)
 
-    page = Page(send)
+    async def tell(message: dict[str, Any]) -> None:
+        with contextlib.suppress(ConnectionError, RuntimeError):
+            await ws.send_str(json.dumps(message))
+
+    page = Page(send, tell)
+    await tell(view.controls_message())
+    await tell(view.file_message())
     view.pages.append(page)
     view.wake.set()
     try:
@@ -67,17 +77,27 @@ async def socket(request: web.Request) -> web.WebSocketResponse:
                 data = json.loads(message.data)
                 if data.get("type") == "ack":
                     view.acknowledge(page)
+                elif data.get("type") == "save":
+                    paths = await view.save(data.get("format", "png"))
+                    await tell({"type": "saved", "paths": [str(p) for p in paths]})
                 else:
                     view.interact(data)
-            except (ValueError, KeyError, TypeError, AttributeError) as exc:
-                await ws.send_str(json.dumps({"type": "error", "message": str(exc)}))
+            except (MfpipeError, OSError, ValueError, KeyError, TypeError, AttributeError) as exc:
+                await tell({"type": "error", "message": str(exc)})
     finally:
         view.pages.remove(page)
     return ws
 
 
-def make_app(view: View, token: str) -> web.Application:
-    """The application: the page at /, the WebSocket at /ws; the view starts and stops with it."""
+async def watch(view: View, path: Path) -> None:
+    """Give each save of the pipeline file to the view (a good pipeline or its error)."""
+    async for loaded in saves(path):
+        view.take_file(loaded)
+
+
+def make_app(view: View, token: str, source: Path | None = None) -> web.Application:
+    """The application: the page at /, the WebSocket at /ws; the view starts and stops with it,
+    and so does the watch of the pipeline file source (when given)."""
     app = web.Application(middlewares=[require_token])
     app[VIEW], app[TOKEN] = view, token
     app.router.add_get("/", index)
@@ -85,20 +105,23 @@ def make_app(view: View, token: str) -> web.Application:
 
     async def lifetime(app: web.Application) -> Any:
         await view.start()
-        loop_task = asyncio.create_task(view.run())
+        tasks = [asyncio.create_task(view.run())]
+        if source is not None:
+            tasks.append(asyncio.create_task(watch(view, source)))
         yield
-        loop_task.cancel()
-        with contextlib.suppress(asyncio.CancelledError):
-            await loop_task
+        for task in tasks:
+            task.cancel()
+            with contextlib.suppress(asyncio.CancelledError):
+                await task
         await view.close()
 
     app.cleanup_ctx.append(lifetime)
     return app
 
 
-async def _serve(view: View, host: str, port: int, browser: bool) -> None:
+async def _serve(view: View, host: str, port: int, browser: bool, source: Path | None) -> None:
     token = secrets.token_urlsafe(24)
-    runner = web.AppRunner(make_app(view, token), access_log=None)
+    runner = web.AppRunner(make_app(view, token, source), access_log=None)
     await runner.setup()
     site = web.TCPSite(runner, host, port)
     await site.start()
@@ -122,15 +145,18 @@ def serve(
     browser: bool = True,
     size: tuple[int, int] | None = None,
     frames: int | None = None,
+    source: Path | None = None,
+    save_dir: Path | None = None,
 ) -> None:
     """Serve the interactive view of pipeline until interrupted; host None binds 127.0.0.1, any
-    other host warns (anyone who reaches it with the token sees the scene)."""
+    other host warns (anyone who reaches it with the token sees the scene). source: the
+    pipeline's file, watched (see make_app); save_dir: where the page saves (default: here)."""
     if host is not None:
         print(
             f"mfpipe view: warning: serving on {host!r}, not only this machine: whoever can "
             "reach it and has the URL (its token) can look at the scene and move it",
             file=sys.stderr,
         )
-    view = View(pipeline, backend, size=size, frames=frames)
+    view = View(pipeline, backend, size=size, frames=frames, save_dir=save_dir or Path("."))
     with contextlib.suppress(KeyboardInterrupt):
-        asyncio.run(_serve(view, LOCAL if host is None else host, port, browser))
+        asyncio.run(_serve(view, LOCAL if host is None else host, port, browser, source))

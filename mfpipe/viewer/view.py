@@ -1,6 +1,7 @@
-"""One pipeline being looked at: its Renderer in one worker thread, the orbit camera the pages
-move, and the newest frame, encoded once (JPEG while moving, PNG at rest, in a second thread
-while the next frame renders) for every page."""
+"""One pipeline being looked at: its Renderer in one worker thread, the orbit camera and the
+effect controls the pages move, the live pipeline file, and the newest frame, encoded once for
+every page in a second thread while the next frame renders: JPEG while moving and for the
+intermediate frames at rest, PNG (lossless) for the complete multi-frame."""
 
 from __future__ import annotations
 
@@ -10,15 +11,20 @@ import io
 import time
 from concurrent.futures import Executor, ThreadPoolExecutor
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 from PIL import Image
 
+from mfpipe.errors import MfpipeError
 from mfpipe.scheduler import Renderer
 from mfpipe.schemas import Pipeline
 from mfpipe.srgb import to_srgb
+from mfpipe.viewer import controls
 from mfpipe.viewer.orbit import Orbit
+from mfpipe.viewer.save import save_view
+from mfpipe.viewer.watch import merged
 
 _RENDER_THREAD: list[ThreadPoolExecutor] = []
 """The process's one render thread, made on first use and kept: the backends are not
@@ -44,7 +50,7 @@ def encode_thread() -> ThreadPoolExecutor:
 
 
 JPEG_QUALITY = 85
-"""JPEG quality of the frames sent while the view moves (PNG, lossless, at rest)."""
+"""JPEG quality of the frames sent while the view moves or refines (PNG, lossless, at n)."""
 
 
 @dataclass
@@ -61,6 +67,8 @@ class Page:
 
     send: Any
     """async callable(Frame): delivers a frame to the page."""
+    tell: Any = None
+    """async callable(dict): delivers any other message (controls, errors) to the page."""
     credit: int = 1
     """Frames it may be sent before it acknowledges (one: never more than it can take)."""
     seen: tuple[int, int] | None = None
@@ -82,9 +90,10 @@ def encode(image: np.ndarray, fmt: str) -> bytes:
 class View:
     """The renderer and the pages looking at it; run() is the loop that steps and streams.
 
-    Interactions (orbit, pan, zoom, focus) change the orbit or the focal distance; the loop
-    turns a change into one Renderer.update, so frame 0 of the new view comes next. While the
-    view moves only frame 0 is drawn; at rest accumulation runs to n.
+    Interactions (orbit, pan, zoom, focus, effect controls) and saves of the pipeline file
+    change the pipeline data; the loop turns a change into one Renderer.update, so frame 0 of
+    the new view comes next. While the view moves only frame 0 is drawn; at rest accumulation
+    runs to n.
     """
 
     pipeline: Pipeline
@@ -94,22 +103,34 @@ class View:
     pages: list[Page] = field(default_factory=list)
     moving: bool = False
     version: int = 0
-    """Counts the views: each update of the camera starts a new one."""
+    """Counts the views: each update of the pipeline starts a new one."""
     executor: Executor | None = None
     """Where the renderer works; None: the process's one render thread (render_thread())."""
+    save_dir: Path = Path(".")
+    """Where the page's saves are written."""
 
     def __post_init__(self) -> None:
         self.executor = self.executor or render_thread()
         self.data = self.pipeline.model_dump()
+        self.good = copy.deepcopy(self.data)
+        """The pipeline data the renderer draws now (set in the render thread, with its update)."""
+        self.file_data = copy.deepcopy(self.data)
+        """The pipeline as the file last validated it (what its next save is compared with)."""
+        self.file_error: str | None = None
+        """Why the file's last save did not load, until a good one comes."""
+        self.new_file: dict[str, Any] | None = None
+        """A good save of the file, until the loop has rendered it."""
         self.renderer: Renderer | None = None
         self.orbit: Orbit | None = None
         self.changed = False
         self.focus: tuple[int, int] | None = None
         """A pixel (x, y, top row first) clicked to focus on, until the loop takes it."""
+        self.controls_sent = self.controls_message()
+        """The controls the pages were last told of (told again only when they change)."""
         self.wake = asyncio.Event()
         self.runs_on = ""
         self.deliveries: set[asyncio.Task] = set()
-        """Frames being encoded and sent (kept so that they are not collected mid-way)."""
+        """Frames and messages being sent (kept so that they are not collected mid-way)."""
 
     async def _call(self, func: Any, *args: Any) -> Any:
         """Run func in the render thread (all renderer work goes there)."""
@@ -120,29 +141,71 @@ class View:
         self.renderer = await self._call(
             lambda: Renderer(self.data, self.backend, frames=self.frames, size=self.size)
         )
-        setup, origin = self.renderer.plan.camera, self.renderer.scene.origin
-        self.orbit = Orbit.looking(setup.eye + origin, setup.target + origin)
+        self._orbit_from_renderer()
         self.runs_on = type(self.renderer.backend).runs_on()
 
+    def _orbit_from_renderer(self) -> None:
+        """The orbit of the camera the renderer resolved (auto framing included)."""
+        assert self.renderer is not None
+        setup, origin = self.renderer.plan.camera, self.renderer.scene.origin
+        self.orbit = Orbit.looking(setup.eye + origin, setup.target + origin)
+
     def interact(self, message: dict[str, Any]) -> None:
-        """Apply a page's orbit/pan/zoom/rest message; raises ValueError for a bad one."""
+        """Apply a page's orbit/pan/zoom/rest/focus/effect message; raises ValueError (or a
+        PipelineError naming the field) for a bad one, changing nothing."""
         kind = message.get("type")
         assert self.orbit is not None
         if kind == "rest":
             self.moving = False
-        elif kind in ("orbit", "pan"):
-            dx, dy = float(message["dx"]), float(message["dy"])
-            move = self.orbit.orbited if kind == "orbit" else self.orbit.panned
-            self.orbit = move(dx, dy)
+        elif kind in ("orbit", "pan", "zoom"):
+            if kind == "zoom":
+                orbit = self.orbit.zoomed(float(message["factor"]))
+            else:
+                dx, dy = float(message["dx"]), float(message["dy"])
+                orbit = (self.orbit.orbited if kind == "orbit" else self.orbit.panned)(dx, dy)
+            self.orbit = orbit
+            self.data["scene"]["camera"].update(orbit.camera())
             self.moving, self.changed = bool(message.get("moving", False)), True
         elif kind == "focus":
             self.focus = (int(message["x"]), int(message["y"]))
-        elif kind == "zoom":
-            self.orbit = self.orbit.zoomed(float(message["factor"]))
-            self.moving, self.changed = bool(message.get("moving", False)), True
+        elif kind == "effect":
+            self.data = controls.edited(self.data, message)
+            self.changed = True
         else:
             raise ValueError(f"unknown message type {kind!r}")
         self.wake.set()
+
+    def take_file(self, loaded: dict[str, Any] | MfpipeError) -> None:
+        """A save of the pipeline file: an error is told to every page (the image stays); a
+        good pipeline is merged with what the page changed (see watch.merged) and rendered."""
+        if isinstance(loaded, MfpipeError):
+            self.file_error = str(loaded)
+            self.broadcast(self.file_message())
+            return
+        self.new_file = loaded
+        self.data = merged(self.file_data, loaded, self.data)
+        self.changed = True
+        self.wake.set()
+
+    def file_message(self) -> dict[str, Any]:
+        """The file's state for a page: its last error, or that it loads."""
+        if self.file_error is None:
+            return {"type": "file_ok"}
+        return {"type": "file_error", "message": self.file_error}
+
+    def controls_message(self) -> dict[str, Any]:
+        """The effect controls for a page (see controls.describe)."""
+        return {"type": "controls", "controls": controls.describe(self.data, self.file_data)}
+
+    def broadcast(self, message: dict[str, Any]) -> None:
+        """Send message to every page (in a task: the loop does not wait for slow pages)."""
+        for page in self.pages:
+            if page.tell is not None:
+                self._keep(asyncio.create_task(page.tell(message)))
+
+    def _keep(self, task: asyncio.Task) -> None:
+        self.deliveries.add(task)
+        task.add_done_callback(self.deliveries.discard)
 
     def _depth_at(self, x: int, y: int) -> float | None:
         """In the render thread: the view depth drawn at pixel (x, y) in the last frame's
@@ -185,21 +248,22 @@ class View:
         assert self.renderer is not None
         return self.renderer.done or (self.moving and self.renderer.frame >= 1)
 
-    def _advance(self, read_as: str | None) -> tuple[dict[str, Any], np.ndarray] | None:
+    def _advance(self, read: bool) -> tuple[dict[str, Any], np.ndarray] | None:
         """In the render thread: step one frame unless idle; when asked, read the multi-frame
-        back with the metadata the page shows (it is encoded elsewhere, see _deliver)."""
+        back with the metadata the page shows (it is encoded elsewhere, see _deliver): PNG once
+        complete at rest, JPEG before (a PNG costs tens of times a JPEG to encode)."""
         renderer = self.renderer
         assert renderer is not None
         if not self._idle():
             renderer.step()
-        if read_as is None:
+        if not read:
             return None
         meta = {
             "type": "frame",
             "frame": renderer.frame,
             "frames": renderer.frames,
             "ms": 1000.0 * renderer.frame_times[-1] if renderer.frame_times else 0.0,
-            "format": read_as,
+            "format": "png" if renderer.done and not self.moving else "jpeg",
             "backend": renderer.backend.name,
             "runs_on": self.runs_on,
             "version": self.version,
@@ -207,8 +271,42 @@ class View:
         }
         return meta, renderer.image()
 
+    async def _update(self) -> None:
+        """Render the changed pipeline data from frame 0; data the renderer cannot take (a
+        scene file that does not read) is told to the pages and the last good pipeline stays."""
+        assert self.renderer is not None
+        self.changed = False
+        new, new_file = copy.deepcopy(self.data), self.new_file
+        self.new_file = None
+        try:
+            await self._call(self._render_new, new)
+        except (MfpipeError, ValueError) as exc:
+            self.data = copy.deepcopy(self.good)
+            await self._call(self._render_new, copy.deepcopy(self.good))
+            if new_file is None:
+                self.broadcast({"type": "error", "message": str(exc)})
+            else:
+                self.file_error = str(exc)
+                self.broadcast(self.file_message())
+        else:
+            if new_file is not None:
+                if new_file["scene"]["camera"] != self.file_data["scene"]["camera"]:
+                    self._orbit_from_renderer()  # the file's camera wins
+                self.file_data, self.file_error = new_file, None
+                self.broadcast(self.file_message())
+        self.version += 1
+        if (message := self.controls_message()) != self.controls_sent:
+            self.controls_sent = message
+            self.broadcast(message)
+
+    def _render_new(self, data: dict[str, Any]) -> None:
+        """In the render thread: update the renderer to data, which it then draws."""
+        assert self.renderer is not None
+        self.renderer.update(data)
+        self.good = data
+
     async def run(self) -> None:
-        """The loop: take camera changes, step, and send each done frame to the waiting pages."""
+        """The loop: take changes, step, and send each done frame to the waiting pages."""
         assert self.renderer is not None and self.orbit is not None
         while True:
             if self.focus is not None:
@@ -216,19 +314,13 @@ class View:
                 self.focus = None
                 self.changed |= self._set_focus(distance)
             if self.changed:
-                self.changed = False
-                new = copy.deepcopy(self.data)
-                new["scene"]["camera"].update(self.orbit.camera())
-                await self._call(self.renderer.update, new)
-                self.data = new
-                self.version += 1
+                await self._update()
             elif self._idle() and not self._waiting():
                 self.wake.clear()
                 await self.wake.wait()
                 continue
-            sending = any(p.credit > 0 for p in self.pages)  # else the frame is not encoded
-            fmt = "jpeg" if self.moving else "png"
-            done = await self._call(self._advance, fmt if sending else None)
+            sending = any(p.credit > 0 for p in self.pages)  # else the frame is not read back
+            done = await self._call(self._advance, sending)
             if done is not None:
                 self._send(*done)
 
@@ -240,9 +332,7 @@ class View:
         for page in pages:
             page.credit -= 1
             page.seen = current
-        task = asyncio.create_task(self._deliver(pages, meta, image))
-        self.deliveries.add(task)
-        task.add_done_callback(self.deliveries.discard)
+        self._keep(asyncio.create_task(self._deliver(pages, meta, image)))
 
     async def _deliver(self, pages: list[Page], meta: dict[str, Any], image: np.ndarray) -> None:
         """Encode the frame once, in the encode thread, and send it to the pages."""
@@ -252,6 +342,19 @@ class View:
         meta["encode_ms"] = 1000.0 * (time.perf_counter() - started)
         for page in pages:
             await page.send(Frame(meta, data))
+
+    async def save(self, fmt: str) -> list[Path]:
+        """Write the multi-frame as it is now (PNG or EXR) and its pipeline YAML with the
+        camera filled in (see save.save_view) into save_dir; the paths written."""
+        renderer = self.renderer
+        assert renderer is not None and self.orbit is not None
+        image, frame, frames, drawn = await self._call(
+            lambda: (renderer.image(), renderer.frame, renderer.frames, self.good)
+        )
+        data = copy.deepcopy(drawn)  # the file's size and frames, not --size and --frames
+        if data["scene"]["camera"]["eye"] == "auto":
+            data["scene"]["camera"].update(self.orbit.camera())
+        return await asyncio.to_thread(save_view, self.save_dir, fmt, image, data, frame, frames)
 
     async def close(self) -> None:
         """Close the renderer in the render thread."""

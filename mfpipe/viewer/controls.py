@@ -1,0 +1,123 @@
+"""The page's effect controls: a checkbox per effect and sliders for its main parameter.
+
+describe() tells the page which controls the pipeline has (and their ranges); edited() turns one
+control message into a new, validated pipeline dict, so a bad value is a one-line error and the
+view keeps the pipeline it has. The soft shadows' sliders move the scene's light: its direction
+as azimuth and elevation, and its angular radius.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+from typing import Any
+
+from mfpipe.parse import validate
+
+SLIDERS: dict[str, tuple[str, ...]] = {
+    "antialiasing": (),
+    "depth_of_field": ("coc",),
+    "ssao": ("radius",),
+    "soft_shadows": ("azimuth", "elevation", "angular_radius"),
+}
+"""Each effect type's sliders, in the order the page shows them (antialiasing: a toggle only)."""
+
+LIGHT_SLIDERS = frozenset({"azimuth", "elevation", "angular_radius"})
+"""Sliders that set the scene's light rather than a field of the effect."""
+
+
+def light_angles(direction: Any) -> tuple[float, float]:
+    """(azimuth, elevation) in degrees of a direction towards the light; azimuth from +x."""
+    x, y, z = (float(v) for v in direction)
+    return math.degrees(math.atan2(y, x)), math.degrees(math.atan2(z, math.hypot(x, y)))
+
+
+def light_direction(azimuth: float, elevation: float) -> list[float]:
+    """The unit direction towards a light at azimuth and elevation (degrees)."""
+    az, el = math.radians(azimuth), math.radians(elevation)
+    return [math.cos(el) * math.cos(az), math.cos(el) * math.sin(az), math.sin(el)]
+
+
+def _value(data: dict[str, Any], effect: dict[str, Any], name: str) -> float:
+    """A slider's current value in the pipeline data."""
+    light = data["scene"]["light"]
+    if name == "azimuth":
+        return light_angles(light["direction"])[0]
+    if name == "elevation":
+        return light_angles(light["direction"])[1]
+    if name == "angular_radius":
+        return float(light["angular_radius"])
+    return float(effect[name])
+
+
+def _range(name: str, start: float) -> tuple[float, float, float]:
+    """(min, max, step) of a slider; world-unit radii range around the file's own value."""
+    if name == "coc":
+        return 0.0, max(0.1, 2.0 * start), 0.001
+    if name == "radius":
+        return start / 10.0, start * 4.0, start / 100.0
+    if name == "azimuth":
+        return -180.0, 180.0, 1.0
+    if name == "elevation":
+        return 1.0, 89.0, 1.0
+    return 0.0, max(15.0, start), 0.1  # angular_radius, degrees (the schema allows up to 45)
+
+
+def describe(data: dict[str, Any], ranges_from: dict[str, Any]) -> list[dict[str, Any]]:
+    """The controls of data's effects for the page: type, enabled and each slider's name, value
+    and range (the ranges from ranges_from, the file's pipeline, so they stay put while the
+    sliders move)."""
+    controls = []
+    for effect in data["effects"]:
+        base = next((e for e in ranges_from["effects"] if e["type"] == effect["type"]), effect)
+        sliders = []
+        for name in SLIDERS[effect["type"]]:
+            low, high, step = _range(name, _value(ranges_from, base, name))
+            value = _value(data, effect, name)
+            sliders.append(
+                {
+                    "name": name,
+                    "value": value,
+                    "min": min(low, value),
+                    "max": max(high, value),
+                    "step": step,
+                }
+            )
+        controls.append(
+            {"effect": effect["type"], "enabled": bool(effect["enabled"]), "sliders": sliders}
+        )
+    return controls
+
+
+def edited(data: dict[str, Any], message: dict[str, Any]) -> dict[str, Any]:
+    """The pipeline data after one control message, validated: {"effect": type, "enabled":
+    bool} or {"effect": type, "name": slider, "value": number}. Raises ValueError for an
+    effect the pipeline lacks, an unknown slider or a non-number, and PipelineError (with the
+    field path) for a value out of the schema's bounds."""
+    kind = message.get("effect")
+    new = copy.deepcopy(data)
+    effect = next((e for e in new["effects"] if e["type"] == kind), None)
+    if effect is None:
+        have = ", ".join(e["type"] for e in new["effects"]) or "none"
+        raise ValueError(f"the pipeline has no {kind!r} effect (it has: {have})")
+    if "enabled" in message:
+        if not isinstance(message["enabled"], bool):
+            raise ValueError(f"enabled must be true or false, not {message['enabled']!r}")
+        effect["enabled"] = message["enabled"]
+    else:
+        name, value = message.get("name"), message.get("value")
+        if name not in SLIDERS[kind]:
+            raise ValueError(f"{kind} has no slider {name!r}; it has: {', '.join(SLIDERS[kind])}")
+        number = isinstance(value, int | float) and not isinstance(value, bool)
+        if not (number and math.isfinite(value)):
+            raise ValueError(f"{kind}.{name} must be a finite number, not {value!r}")
+        light = new["scene"]["light"]
+        if name == "angular_radius":
+            light["angular_radius"] = float(value)
+        elif name in LIGHT_SLIDERS:
+            azimuth, elevation = light_angles(light["direction"])
+            angles = {"azimuth": azimuth, "elevation": elevation, name: float(value)}
+            light["direction"] = light_direction(angles["azimuth"], angles["elevation"])
+        else:
+            effect[name] = float(value)
+    return validate(new, "the page's control").model_dump()
