@@ -1,12 +1,13 @@
 """The viewer in a real browser: headless system Chromium driven by Playwright. The page
 refines to frame n, a drag restarts the count at frame 1 and changes the picture, and a wrong
-token gets 403, a click focuses. One test per backend (each starts `mfpipe view`). Server
-logic without a browser: tests/test_viewer_server.py."""
+token gets 403, a click focuses; two tabs follow one view, an effect toggle restarts it, a
+broken save of the pipeline file shows its error over the kept image and a good one clears it,
+and the save button writes a view that renders. Each test starts `mfpipe view` once per
+backend. Server logic without a browser: tests/test_viewer_server.py, test_viewer_live.py."""
 
 from __future__ import annotations
 
 import io
-import json
 import re
 import shutil
 import signal
@@ -17,9 +18,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import yaml
 from PIL import Image
 from playwright import sync_api as playwright
 
+import mfpipe
+from mfpipe.imageio import read_image, write_image
 from tests.helpers import boxes_pipeline, unavailable
 
 FRAMES = 6
@@ -54,10 +58,13 @@ def chromium() -> str:
 @pytest.fixture
 def server(backend: str, tmp_path: Path) -> Iterator[str]:
     """`mfpipe view --no-browser --port 0` of PIPELINE on backend, in its own process (its own
-    render thread, as users run it); the URL it prints, with its token."""
-    path = tmp_path / "pipeline.json"
-    path.write_text(json.dumps(PIPELINE))
+    render thread, as users run it), watching tmp_path/pipeline.yaml and saving into
+    tmp_path/saves; the URL it prints, with its token."""
+    path = tmp_path / "pipeline.yaml"
+    path.write_text(yaml.safe_dump(PIPELINE))
+    (tmp_path / "saves").mkdir()
     command = [sys.executable, "-m", "mfpipe", "view", str(path), "--no-browser", "--port", "0"]
+    command += ["--save-dir", str(tmp_path / "saves")]
     process = subprocess.Popen([*command, "--backend", backend], stderr=subprocess.PIPE, text=True)
     try:
         assert process.stderr is not None
@@ -76,14 +83,28 @@ def server(backend: str, tmp_path: Path) -> Iterator[str]:
 
 
 @pytest.fixture
-def page() -> Iterator[playwright.Page]:
-    """A page of a headless system Chromium."""
+def browser() -> Iterator[playwright.Browser]:
+    """A headless system Chromium."""
     with playwright.sync_playwright() as p:
         browser = p.chromium.launch(executable_path=chromium(), headless=True)
         try:
-            yield browser.new_page(viewport={"width": 400, "height": 300})
+            yield browser
         finally:
             browser.close()
+
+
+@pytest.fixture
+def page(browser: playwright.Browser) -> playwright.Page:
+    """A page (a tab) of the browser."""
+    return browser.new_page(viewport={"width": 480, "height": 360})
+
+
+def at_rest_after(page: playwright.Page, version: int) -> dict:
+    """The page's state once it shows frame n of a view newer than version."""
+    page.wait_for_function(
+        f"window.mfpipe.version > {version} && window.mfpipe.frame === {FRAMES}", timeout=WAIT_MS
+    )
+    return page.evaluate("window.mfpipe")
 
 
 def shown(page: playwright.Page) -> np.ndarray:
@@ -135,3 +156,58 @@ def test_page_refines_drag_restarts_token_needed(
         response = page.goto(url)
         assert response is not None and response.status == 403
         assert "403" in page.content()
+
+
+def test_two_tabs_toggle_live_file_and_save(
+    server: str, browser: playwright.Browser, page: playwright.Page, backend: str, tmp_path: Path
+) -> None:
+    """Two tabs reach frame n; a drag in one restarts both (each shows the new view from frame
+    1) and both refine to n again. Unticking SSAO changes the picture and restarts the count.
+    A save of the pipeline file with a bad field shows its error, with the field path, in the
+    page over the kept image; a good save after it clears the error and changes the picture.
+    The save button writes view-001.png and .yaml, which renders to the same image."""
+    other = browser.new_page(viewport={"width": 480, "height": 360})
+    for tab in (page, other):
+        tab.goto(server)
+        at_rest_after(tab, -1)
+    box = page.locator("#image").bounding_box()
+    assert box is not None
+    x, y = box["x"] + box["width"] / 2, box["y"] + box["height"] / 2
+    page.mouse.move(x, y)
+    page.mouse.down()
+    page.mouse.move(x - 40, y + 10, steps=4)
+    page.mouse.up()
+    for tab in (page, other):
+        state = at_rest_after(tab, 0)
+        assert 1 in state["restarts"][1:]
+    version, before = state["version"], shown(page)
+    page.locator("#toggle-ssao").uncheck()
+    state = at_rest_after(page, version)
+    assert state["restarts"][-1] == 1
+    untoggled = shown(page)
+    assert np.abs(untoggled.astype(int) - before.astype(int)).max() > 16
+    version = state["version"]
+    path = tmp_path / "pipeline.yaml"
+    broken = {**PIPELINE, "scene": {**PIPELINE["scene"], "camera": {"fov": -5}}}
+    path.write_text(yaml.safe_dump(broken))
+    page.wait_for_function("window.mfpipe.fileError !== ''", timeout=WAIT_MS)
+    error = page.locator("#file-error").inner_text()
+    assert "scene.camera.fov" in error and "line" in error
+    assert page.evaluate("window.mfpipe.version") == version
+    assert np.array_equal(shown(page), untoggled)
+    page.screenshot(path=tmp_path / "error.png")
+    good = {**PIPELINE, "scene": {**PIPELINE["scene"], "ground": {"color": "#4060a0"}}}
+    path.write_text(yaml.safe_dump(good))
+    page.wait_for_function(
+        f"window.mfpipe.fileError === '' && window.mfpipe.version > {version} && "
+        f"window.mfpipe.frame === {FRAMES}",
+        timeout=WAIT_MS,
+    )
+    assert page.locator("#file-error").inner_text() == ""
+    assert np.abs(shown(page).astype(int) - untoggled.astype(int)).max() > 16
+    page.locator("#save").click()
+    page.wait_for_function("window.mfpipe.saved.length === 2", timeout=WAIT_MS)
+    image, pipeline = (Path(p) for p in page.evaluate("window.mfpipe.saved"))
+    assert (image.name, pipeline.name) == ("view-001.png", "view-001.yaml")
+    write_image(tmp_path / "rendered.png", mfpipe.render(pipeline, backend).image)
+    assert np.array_equal(read_image(image)[0], read_image(tmp_path / "rendered.png")[0])
