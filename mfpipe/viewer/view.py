@@ -49,6 +49,11 @@ def encode_thread() -> ThreadPoolExecutor:
     return _ENCODE_THREAD[0]
 
 
+REST_INTERVAL = 0.5
+"""Seconds between two intermediate frames sent while the view refines at rest: reading back,
+encoding, sending and drawing every frame would take CPU from accumulation (the first frame of
+a view and the complete multi-frame are always sent)."""
+
 JPEG_QUALITY = 85
 """JPEG quality of the frames sent while the view moves or refines (PNG, lossless, at n)."""
 
@@ -75,14 +80,33 @@ class Page:
     """(version, frame) of the last frame sent to it."""
 
 
+LUT_STEPS = 16383
+"""Linear steps of the JPEG path's sRGB table: a step is under a quarter of an 8-bit level."""
+
+SRGB_TABLE = (to_srgb(np.linspace(0.0, 1.0, LUT_STEPS + 1)[:, None]) * 255.0 + 0.5).astype(
+    np.uint8
+)[:, 0]
+"""8-bit sRGB of each linear step (the JPEG path: a table look-up is ~5x faster than the
+transfer function, and JPEG is lossy anyway)."""
+
+
+def srgb8(image: np.ndarray, exact: bool) -> np.ndarray:
+    """The colour of a linear image as 8-bit sRGB: exact (to_srgb, as PNG files are written)
+    or by SRGB_TABLE (within one level)."""
+    if exact:
+        return (to_srgb(image[..., :3]) * 255.0 + 0.5).astype(np.uint8)
+    steps = np.clip(image[..., :3], 0.0, 1.0) * LUT_STEPS + 0.5
+    return SRGB_TABLE[steps.astype(np.uint16)]
+
+
 def encode(image: np.ndarray, fmt: str) -> bytes:
-    """A linear RGBA multi-frame as sRGB JPEG or PNG bytes (alpha dropped: the page is opaque)."""
-    pixels = (to_srgb(image[..., :3]) * 255.0 + 0.5).astype(np.uint8)
+    """A linear RGBA multi-frame as sRGB JPEG or PNG bytes (alpha dropped: the page is opaque);
+    PNG at zlib level 1 (fast, a little larger: it travels over the loopback)."""
     out = io.BytesIO()
     if fmt == "jpeg":
-        Image.fromarray(pixels).save(out, "JPEG", quality=JPEG_QUALITY)
+        Image.fromarray(srgb8(image, False)).save(out, "JPEG", quality=JPEG_QUALITY)
     else:
-        Image.fromarray(pixels).save(out, "PNG", compress_level=1)
+        Image.fromarray(srgb8(image, True)).save(out, "PNG", compress_level=1)
     return out.getvalue()
 
 
@@ -128,6 +152,8 @@ class View:
         self.controls_sent = self.controls_message()
         """The controls the pages were last told of (told again only when they change)."""
         self.wake = asyncio.Event()
+        self.sent_at = 0.0
+        """perf_counter() when the last frame was read back for the pages."""
         self.runs_on = ""
         self.deliveries: set[asyncio.Task] = set()
         """Frames and messages being sent (kept so that they are not collected mid-way)."""
@@ -248,15 +274,16 @@ class View:
         assert self.renderer is not None
         return self.renderer.done or (self.moving and self.renderer.frame >= 1)
 
-    def _advance(self, read: bool) -> tuple[dict[str, Any], np.ndarray] | None:
-        """In the render thread: step one frame unless idle; when asked, read the multi-frame
-        back with the metadata the page shows (it is encoded elsewhere, see _deliver): PNG once
-        complete at rest, JPEG before (a PNG costs tens of times a JPEG to encode)."""
+    def _advance(self, sending: bool, due: bool) -> tuple[dict[str, Any], np.ndarray] | None:
+        """In the render thread: step one frame unless idle; when a page may take a frame, read
+        the multi-frame back with the metadata the page shows (it is encoded elsewhere, see
+        _deliver) if it is a view's first frame, the complete one, or due (REST_INTERVAL):
+        PNG once complete at rest, JPEG before (a PNG costs several JPEGs to encode)."""
         renderer = self.renderer
         assert renderer is not None
         if not self._idle():
             renderer.step()
-        if not read:
+        if not (sending and (due or renderer.done or renderer.frame <= 1 or self.moving)):
             return None
         meta = {
             "type": "frame",
@@ -320,8 +347,10 @@ class View:
                 await self.wake.wait()
                 continue
             sending = any(p.credit > 0 for p in self.pages)  # else the frame is not read back
-            done = await self._call(self._advance, sending)
+            due = time.perf_counter() - self.sent_at >= REST_INTERVAL
+            done = await self._call(self._advance, sending, due)
             if done is not None:
+                self.sent_at = time.perf_counter()
                 self._send(*done)
 
     def _send(self, meta: dict[str, Any], image: np.ndarray) -> None:
