@@ -211,3 +211,61 @@ def test_two_tabs_toggle_live_file_and_save(
     assert (image.name, pipeline.name) == ("view-001.png", "view-001.yaml")
     write_image(tmp_path / "rendered.png", mfpipe.render(pipeline, backend).image)
     assert np.array_equal(read_image(image)[0], read_image(tmp_path / "rendered.png")[0])
+
+
+SENT_LOG = """
+const original = WebSocket.prototype.send;
+window.sent = [];
+WebSocket.prototype.send = function (data) {
+  window.sent.push(JSON.parse(data));
+  original.call(this, data);
+};
+"""
+"""Keeps every message the page sends in window.sent."""
+
+
+def touch(cdp: playwright.CDPSession, kind: str, points: list[tuple[float, float]]) -> None:
+    """One touch event (touchStart, touchMove, touchEnd) with fingers at points."""
+    fingers = [{"x": x, "y": y, "id": i} for i, (x, y) in enumerate(points)]
+    cdp.send("Input.dispatchTouchEvent", {"type": kind, "touchPoints": fingers})
+
+
+def test_touch_orbits_pinches_and_pans(
+    server: str, browser: playwright.Browser, backend: str
+) -> None:
+    """On a touch screen one finger dragging orbits; two fingers spreading apart zoom in (a
+    factor below 1) and moving together pan; lifting the fingers rests, and the view refines
+    to frame n of a new view."""
+    context = browser.new_context(viewport={"width": 480, "height": 360}, has_touch=True)
+    context.add_init_script(SENT_LOG)
+    page = context.new_page()
+    page.goto(server)
+    at_rest_after(page, -1)
+    box = page.locator("#image").bounding_box()
+    assert box is not None
+    x, y = box["x"] + box["width"] / 2, box["y"] + box["height"] / 2
+    cdp = context.new_cdp_session(page)
+    touch(cdp, "touchStart", [(x, y)])
+    for step in range(1, 4):
+        touch(cdp, "touchMove", [(x + 10 * step, y)])
+    touch(cdp, "touchEnd", [])
+    page.wait_for_function("window.sent.some((m) => m.type === 'rest')", timeout=WAIT_MS)
+    one = page.evaluate("window.sent")
+    assert {m["type"] for m in one} >= {"orbit", "rest"}
+    assert not any(m["type"] in ("zoom", "pan", "focus") for m in one)
+    page.evaluate("window.sent = []")
+    touch(cdp, "touchStart", [(x - 10, y), (x + 10, y)])
+    for step in range(1, 4):
+        touch(
+            cdp, "touchMove", [(x - 10 - 8 * step, y + 5 * step), (x + 10 + 8 * step, y + 5 * step)]
+        )
+    touch(cdp, "touchEnd", [])
+    page.wait_for_function("window.sent.some((m) => m.type === 'rest')", timeout=WAIT_MS)
+    two = page.evaluate("window.sent")
+    zooms = [m["factor"] for m in two if m["type"] == "zoom"]
+    pans = [m for m in two if m["type"] == "pan"]
+    assert zooms and all(f < 1 for f in zooms)
+    assert pans and sum(m["dy"] for m in pans) > 0
+    assert not any(m["type"] in ("orbit", "focus") for m in two)
+    at_rest_after(page, 0)
+    context.close()
