@@ -275,13 +275,16 @@ class View:
         return self.renderer.done or (self.moving and self.renderer.frame >= 1)
 
     def _advance(self, sending: bool, due: bool) -> tuple[dict[str, Any], np.ndarray] | None:
-        """In the render thread: step one frame unless idle; when a page may take a frame, read
-        the multi-frame back with the metadata the page shows (it is encoded elsewhere, see
-        _deliver) if it is a view's first frame, the complete one, or due (REST_INTERVAL):
+        """In the render thread: step one frame unless idle or a page waits for a frame it has
+        not seen (one that just connected gets the current one without waiting for the next);
+        when a page may take a frame, read the multi-frame back with the metadata the page
+        shows (it is encoded elsewhere, see _deliver) if it is a view's first frame, the
+        complete one, or due (REST_INTERVAL):
         PNG once complete at rest, JPEG before (a PNG costs several JPEGs to encode)."""
         renderer = self.renderer
         assert renderer is not None
-        if not self._idle():
+        unseen = sending and due and renderer.frame >= 1 and bool(self._waiting())
+        if not unseen and not self._idle():  # a frame a page has not seen goes out first
             renderer.step()
         if not (sending and (due or renderer.done or renderer.frame <= 1 or self.moving)):
             return None
