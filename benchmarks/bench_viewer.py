@@ -2,15 +2,16 @@
 on each backend, `mfpipe view` in its own process as users run it.
 
     python -m benchmarks.bench_viewer [--backends moderngl,warp] [--size 960x540] [--frames N]
+                                      [--rounds 2]
 
 Per backend it prints: the first image in the page after the page loads (ms since navigation
 start); a drag step to its first new frame on screen (ms from the page sending the move); the
 frame rate of accumulation at rest seen in the page (frame numbers over the times the page
 showed them, from the first frame after the drag to frame n on screen) against the headless
 Renderer's rate, as a ratio; and the cost of encoding one frame as JPEG and as PNG (ms, the
-viewer's encode on the built-in image). Targets: first image <= 1000 ms, interaction <= 150 ms,
-rest >= 90 % of headless. Not a test (no timing is asserted); it needs the whole machine: run
-it with nothing else busy.
+viewer's encode on the built-in image); each the best of --rounds runs. Targets: first image
+<= 1000 ms, interaction <= 150 ms, rest >= 90 % of headless. Not a test (no timing is
+asserted); it needs the whole machine: run it with nothing else busy.
 """
 
 from __future__ import annotations
@@ -107,17 +108,26 @@ def in_page(url: str) -> dict[str, float]:
     return {"first_ms": first, "interaction_ms": shown[0][2] - state["sentAt"], "page_fps": rate}
 
 
-def measure(backend: str, size: tuple[int, int], frames: int | None) -> dict[str, float]:
-    """Every number of one backend: headless first, then the page (never both at once)."""
-    numbers = headless(backend, size, frames)
-    process, url = serve(backend, size, frames)
-    try:
-        numbers.update(in_page(url))
-    finally:
-        process.send_signal(signal.SIGINT)
-        process.wait(timeout=60)
-    numbers["rest_ratio"] = numbers["page_fps"] / numbers["headless_fps"]
-    return numbers
+def measure(
+    backend: str, size: tuple[int, int], frames: int | None, rounds: int
+) -> dict[str, float]:
+    """Every number of one backend: rounds of headless then the page (never both at once); the
+    best of the rounds for each number (the least disturbed by other load on the machine)."""
+    runs = []
+    for _ in range(rounds):
+        numbers = headless(backend, size, frames)
+        process, url = serve(backend, size, frames)
+        try:
+            numbers.update(in_page(url))
+        finally:
+            process.send_signal(signal.SIGINT)
+            process.wait(timeout=60)
+        runs.append(numbers)
+    best = {k: min(run[k] for run in runs) for k in ("first_ms", "interaction_ms")}
+    best |= {k: min(run[k] for run in runs) for k in ("jpeg_ms", "png_ms")}
+    best |= {k: max(run[k] for run in runs) for k in ("headless_fps", "page_fps")}
+    best["rest_ratio"] = best["page_fps"] / best["headless_fps"]
+    return best
 
 
 def table(results: dict[str, dict[str, float]], size: tuple[int, int]) -> str:
@@ -142,10 +152,11 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--backends", default="moderngl,warp")
     parser.add_argument("--size", default="960x540")
     parser.add_argument("--frames", type=int, help="override the built-in pipeline's n")
+    parser.add_argument("--rounds", type=int, default=2, help="best of this many runs each")
     args = parser.parse_args(argv)
     width, height = (int(v) for v in args.size.split("x"))
     size = (width, height)
-    results = {b: measure(b, size, args.frames) for b in args.backends.split(",")}
+    results = {b: measure(b, size, args.frames, args.rounds) for b in args.backends.split(",")}
     print(table(results, size))
     print("targets: first image <= 1000 ms, drag to new frame <= 150 ms, page / headless >= 90 %")
 

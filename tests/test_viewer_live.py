@@ -25,7 +25,15 @@ from mfpipe.imageio import read_image, write_image
 from mfpipe.viewer import make_app
 from mfpipe.viewer.view import View, encode
 from mfpipe.viewer.watch import merged
-from tests.test_viewer_server import PIPELINE, TOKEN, Inline, frames_until_done, pixels
+from tests.test_viewer_server import (
+    FRAMES,
+    PIPELINE,
+    QUIET,
+    TOKEN,
+    Inline,
+    frames_until_done,
+    pixels,
+)
 
 LIVE = {**PIPELINE, "effects": [*PIPELINE["effects"], {"type": "depth_of_field"}]}
 """The server tests' pipeline with every slider kind but the light's (antialiasing, SSAO, DoF)."""
@@ -235,3 +243,20 @@ def test_save_writes_a_view_that_renders_the_same(backend: str, tmp_path: Path) 
         ]
 
     run_view(backend, test, save_dir=tmp_path)
+
+
+def test_no_page_no_accumulation(backend: str) -> None:
+    """With no page connected the view draws frame 0 and waits (a page that connects gets that
+    frame at once); once one connects it refines to n."""
+    view = View(mfpipe.load(LIVE), backend, executor=Inline())
+
+    async def main() -> None:
+        async with TestClient(TestServer(make_app(view, TOKEN))) as client:
+            await asyncio.sleep(QUIET)
+            assert view.renderer is not None and view.renderer.frame == 1
+            ws = await client.ws_connect(f"/ws?token={TOKEN}")
+            got = await frames_until_done(ws)
+            assert got[0][0]["frame"] == 1 and got[-1][0]["frame"] == FRAMES
+            await ws.close()
+
+    asyncio.run(main())

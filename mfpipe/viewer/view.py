@@ -270,9 +270,12 @@ class View:
         return [p for p in self.pages if p.credit > 0 and p.seen != self._current()]
 
     def _idle(self) -> bool:
-        """Nothing to draw: the multi-frame is complete, or the view moves and frame 0 is out."""
+        """Nothing to draw: the multi-frame is complete, or the view moves or no page looks and
+        frame 0 is out (a page that connects then gets it at once, not after a frame that
+        holds the render thread)."""
         assert self.renderer is not None
-        return self.renderer.done or (self.moving and self.renderer.frame >= 1)
+        waits = self.moving or not self.pages
+        return self.renderer.done or (waits and self.renderer.frame >= 1)
 
     def _advance(self, sending: bool, due: bool) -> tuple[dict[str, Any], np.ndarray] | None:
         """In the render thread: step one frame unless idle or a page waits for a frame it has
