@@ -35,6 +35,10 @@ from mfpipe.viewer.view import encode
 WAIT_MS = 600_000
 """Longest wait for a page state (a full multi-frame at 960x540 takes tens of seconds)."""
 
+POLL_MS = 200
+"""How often a wait looks at the page: Playwright's default polls every animation frame, which
+keeps headless Chromium compositing at 60 Hz and takes CPU from the server being measured."""
+
 
 def best_ms(work: Callable[[], object], rounds: int = 5) -> float:
     """The fastest of rounds runs of work, ms (the least disturbed by other load)."""
@@ -84,9 +88,11 @@ def in_page(url: str) -> dict[str, float]:
         browser = p.chromium.launch(executable_path=chromium, headless=True)
         page = browser.new_page(viewport={"width": 1280, "height": 900})
         page.goto(url)
-        page.wait_for_function("window.mfpipe.log.length > 0", timeout=WAIT_MS)
+        page.wait_for_function("window.mfpipe.log.length > 0", timeout=WAIT_MS, polling=POLL_MS)
         first = page.evaluate("window.mfpipe.log[0][2]")
-        page.wait_for_function("window.mfpipe.frame === window.mfpipe.frames", timeout=WAIT_MS)
+        page.wait_for_function(
+            "window.mfpipe.frame === window.mfpipe.frames", timeout=WAIT_MS, polling=POLL_MS
+        )
         version = page.evaluate("window.mfpipe.version")
         box = page.locator("#image").bounding_box()
         assert box is not None
@@ -99,6 +105,7 @@ def in_page(url: str) -> dict[str, float]:
         page.wait_for_function(
             f"window.mfpipe.version > {version} && window.mfpipe.frame === window.mfpipe.frames",
             timeout=WAIT_MS,
+            polling=POLL_MS,
         )
         state = page.evaluate("window.mfpipe")
         browser.close()

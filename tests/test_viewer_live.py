@@ -108,7 +108,8 @@ def test_merged_keeps_the_pages_parts_the_file_left() -> None:
 def test_live_file_error_then_good_saves(backend: str, tmp_path: Path) -> None:
     """A save with a bad field: a file_error naming the field and its line, and no new view; a
     good save after it clears the error and renders the new file with the page's camera (it
-    orbited) kept; a save that changes the camera: the file's camera wins."""
+    orbited) kept; a save that changes the camera: the file's camera wins; a save that changes
+    no value (a comment) starts no new view."""
     path = tmp_path / "live.yaml"
     path.write_text(yaml.safe_dump(LIVE))
 
@@ -137,6 +138,10 @@ def test_live_file_error_then_good_saves(backend: str, tmp_path: Path) -> None:
         assert view.data["scene"]["camera"]["eye"] == "auto"
         assert view.data["scene"]["camera"]["fov"] == 50.0
         assert np.array_equal(pixels(image), fresh(good, backend))
+        version = view.version
+        path.write_text("# a comment changes no value\n" + yaml.safe_dump(good))
+        await message(ws, "file_ok")
+        assert view.version == version  # nothing to draw again
 
     run_view(backend, test, source=path)
 

@@ -79,7 +79,7 @@ async def socket(request: web.Request) -> web.WebSocketResponse:
                     view.acknowledge(page)
                 elif data.get("type") == "save":
                     paths = await view.save(data.get("format", "png"))
-                    await tell({"type": "saved", "paths": [str(p) for p in paths]})
+                    await tell({"type": "saved", "paths": [str(p.resolve()) for p in paths]})
                 else:
                     view.interact(data)
             except (MfpipeError, OSError, ValueError, KeyError, TypeError, AttributeError) as exc:

@@ -203,10 +203,11 @@ class View:
 
     def take_file(self, loaded: dict[str, Any] | MfpipeError) -> None:
         """A save of the pipeline file: an error is told to every page (the image stays); a
-        good pipeline is merged with what the page changed (see watch.merged) and rendered."""
-        if isinstance(loaded, MfpipeError):
-            self.file_error = str(loaded)
-            self.broadcast(self.file_message())
+        good pipeline is merged with what the page changed (see watch.merged) and rendered,
+        unless it holds the same values as the file before (a comment or layout edit)."""
+        if isinstance(loaded, MfpipeError) or loaded == self.file_data:
+            self.file_error = str(loaded) if isinstance(loaded, MfpipeError) else None
+            self.broadcast(self.file_message())  # a save that changes no value: nothing to draw
             return
         self.new_file = loaded
         self.data = merged(self.file_data, loaded, self.data)
@@ -230,6 +231,7 @@ class View:
                 self._keep(asyncio.create_task(page.tell(message)))
 
     def _keep(self, task: asyncio.Task) -> None:
+        """Hold a sending task until it is done (the loop keeps only weak references)."""
         self.deliveries.add(task)
         task.add_done_callback(self.deliveries.discard)
 
@@ -282,8 +284,8 @@ class View:
         not seen (one that just connected gets the current one without waiting for the next);
         when a page may take a frame, read the multi-frame back with the metadata the page
         shows (it is encoded elsewhere, see _deliver) if it is a view's first frame, the
-        complete one, or due (REST_INTERVAL):
-        PNG once complete at rest, JPEG before (a PNG costs several JPEGs to encode)."""
+        complete one, or due (REST_INTERVAL): PNG once complete at rest, JPEG before (a PNG
+        costs several JPEGs to encode)."""
         renderer = self.renderer
         assert renderer is not None
         unseen = sending and due and renderer.frame >= 1 and bool(self._waiting())
