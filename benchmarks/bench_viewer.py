@@ -2,16 +2,17 @@
 on each backend, `mfpipe view` in its own process as users run it.
 
     python -m benchmarks.bench_viewer [--backends moderngl,warp] [--size 960x540] [--frames N]
-                                      [--rounds 2]
+                                      [--rounds 3]
 
 Per backend it prints: the first image in the page after the page loads (ms since navigation
 start); a drag step to its first new frame on screen (ms from the page sending the move); the
 frame rate of accumulation at rest seen in the page (frame numbers over the times the page
 showed them, from the first frame after the drag to frame n on screen) against the headless
-Renderer's rate, as a ratio; and the cost of encoding one frame as JPEG and as PNG (ms, the
-viewer's encode on the built-in image); each the best of --rounds runs. Targets: first image
-<= 1000 ms, interaction <= 150 ms, rest >= 90 % of headless. Not a test (no timing is
-asserted); it needs the whole machine: run it with nothing else busy.
+Renderer's rate, as a ratio (median and range of the rounds' own ratios); and the cost of
+encoding one frame as JPEG and as PNG (ms, the viewer's encode on the built-in image); the
+others each the best of --rounds runs. Targets: first image <= 1000 ms, interaction <= 150 ms,
+rest >= 90 % of headless. Not a test (no timing is asserted); it needs the whole machine: run
+it with nothing else busy.
 """
 
 from __future__ import annotations
@@ -20,6 +21,7 @@ import argparse
 import re
 import shutil
 import signal
+import statistics
 import subprocess
 import sys
 import time
@@ -119,7 +121,8 @@ def measure(
     backend: str, size: tuple[int, int], frames: int | None, rounds: int
 ) -> dict[str, float]:
     """Every number of one backend: rounds of headless then the page (never both at once); the
-    best of the rounds for each number (the least disturbed by other load on the machine)."""
+    best of the rounds for each number (the least disturbed by other load on the machine), and
+    for page / headless the median and range of each round's own ratio."""
     runs = []
     for _ in range(rounds):
         numbers = headless(backend, size, frames)
@@ -133,7 +136,9 @@ def measure(
     best = {k: min(run[k] for run in runs) for k in ("first_ms", "interaction_ms")}
     best |= {k: min(run[k] for run in runs) for k in ("jpeg_ms", "png_ms")}
     best |= {k: max(run[k] for run in runs) for k in ("headless_fps", "page_fps")}
-    best["rest_ratio"] = best["page_fps"] / best["headless_fps"]
+    ratios = [run["page_fps"] / run["headless_fps"] for run in runs]  # each round with its own
+    best |= {"rest_ratio": statistics.median(ratios), "ratio_low": min(ratios)}
+    best["ratio_high"] = max(ratios)
     return best
 
 
@@ -148,6 +153,7 @@ def table(results: dict[str, dict[str, float]], size: tuple[int, int]) -> str:
         rows.append(
             f"| {name} | {n['first_ms']:.0f} ms | {n['interaction_ms']:.0f} ms "
             f"| {n['page_fps']:.2f} fps | {n['headless_fps']:.2f} fps | {n['rest_ratio']:.0%} "
+            f"({n['ratio_low']:.0%}–{n['ratio_high']:.0%}) "
             f"| {n['jpeg_ms']:.0f} ms | {n['png_ms']:.0f} ms |"
         )
     return "\n".join(rows)
@@ -159,7 +165,7 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--backends", default="moderngl,warp")
     parser.add_argument("--size", default="960x540")
     parser.add_argument("--frames", type=int, help="override the built-in pipeline's n")
-    parser.add_argument("--rounds", type=int, default=2, help="best of this many runs each")
+    parser.add_argument("--rounds", type=int, default=3, help="best of this many runs each")
     args = parser.parse_args(argv)
     width, height = (int(v) for v in args.size.split("x"))
     size = (width, height)
