@@ -359,17 +359,21 @@ class View:
             done = await self._call(self._advance, sending, due)
             if done is not None:
                 self.sent_at = time.perf_counter()
-                self._send(*done)
+                delivery = self._send(*done)
+                if done[0]["frame"] <= 1:  # a new view's answer: out before the next frame,
+                    await delivery  # whose GL calls would hold the GIL its encoding needs
 
-    def _send(self, meta: dict[str, Any], image: np.ndarray) -> None:
+    def _send(self, meta: dict[str, Any], image: np.ndarray) -> asyncio.Task:
         """Give the frame to each page that may take one; it is encoded and delivered in a
-        task, so the render thread goes on to the next frame meanwhile."""
+        task (returned), so the render thread can go on to the next frame meanwhile."""
         current = (meta["version"], meta["frame"])
         pages = [p for p in self.pages if p.credit > 0 and p.seen != current]
         for page in pages:
             page.credit -= 1
             page.seen = current
-        self._keep(asyncio.create_task(self._deliver(pages, meta, image)))
+        task = asyncio.create_task(self._deliver(pages, meta, image))
+        self._keep(task)
+        return task
 
     async def _deliver(self, pages: list[Page], meta: dict[str, Any], image: np.ndarray) -> None:
         """Encode the frame once, in the encode thread, and send it to the pages."""
