@@ -194,8 +194,9 @@ def test_light_sliders_move_the_light(backend: str) -> None:
         await ws.send_json({"type": "ack"})
         for name, value in (("azimuth", 30.0), ("angular_radius", 5.0)):
             sent = {"type": "effect", "effect": "soft_shadows", "name": name, "value": value}
+            version = view.version  # before sending: the server may take it while it is sent
             await ws.send_json(sent)
-            image = await settled(ws, view, view.version)
+            image = await settled(ws, view, version)
         sliders = view.controls_message()["controls"][0]["sliders"]
         assert [s["value"] for s in sliders] == pytest.approx([30.0, elevation, 5.0])
         assert view.data["scene"]["light"]["angular_radius"] == 5.0
