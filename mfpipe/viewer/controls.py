@@ -20,7 +20,8 @@ SLIDERS: dict[str, tuple[str, ...]] = {
     "ssao": ("radius",),
     "soft_shadows": ("azimuth", "elevation", "angular_radius"),
 }
-"""Each effect type's sliders, in the order the page shows them (antialiasing: a toggle only)."""
+"""Each effect type's sliders, in the order the page shows them (antialiasing, and a type not
+named here: a toggle only)."""
 
 LIGHT_SLIDERS = frozenset({"azimuth", "elevation", "angular_radius"})
 """Sliders that set the scene's light rather than a field of the effect."""
@@ -71,7 +72,7 @@ def describe(data: dict[str, Any], ranges_from: dict[str, Any]) -> list[dict[str
     for effect in data["effects"]:
         base = next((e for e in ranges_from["effects"] if e["type"] == effect["type"]), effect)
         sliders = []
-        for name in SLIDERS[effect["type"]]:
+        for name in SLIDERS.get(effect["type"], ()):
             low, high, step = _range(name, _value(ranges_from, base, name))
             value = _value(data, effect, name)
             sliders.append(
@@ -106,8 +107,10 @@ def edited(data: dict[str, Any], message: dict[str, Any]) -> dict[str, Any]:
         effect["enabled"] = message["enabled"]
     else:
         name, value = message.get("name"), message.get("value")
-        if name not in SLIDERS[kind]:
-            raise ValueError(f"{kind} has no slider {name!r}; it has: {', '.join(SLIDERS[kind])}")
+        sliders = SLIDERS.get(kind, ())
+        if name not in sliders:
+            have = ", ".join(sliders) or "none"
+            raise ValueError(f"{kind} has no slider {name!r}; it has: {have}")
         number = isinstance(value, int | float) and not isinstance(value, bool)
         if not (number and math.isfinite(value)):
             raise ValueError(f"{kind}.{name} must be a finite number, not {value!r}")
