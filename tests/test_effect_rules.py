@@ -83,13 +83,13 @@ OLD_PLANS = {
     "edge:one_frame": "7da5eb1c1783424f",
     "edge:rgba8": "c44a5d83eedf0edb",
     "edge:disabled": "e4e53fb35ea4c8e4",
+    "example:us_airports": "941a75339db4189c",
 }
 """digest() of each case's plan as planned by make_plan's isinstance chain (commit a792171), on
-this machine, then with the kernels centred and Poisson thrown on the torus (48de32b) and the
-shadow bias's slope term (edd90a1), then with the plan's scene summary and the scale-aware
-auto defaults (issue 17); `python -m tests.test_effect_rules` prints the current ones."""
-    "example:us_airports": "941a75339db4189c",
-again when examples/data took the US airports and boundary, and us_airports added with them;
+this machine, then with the kernels centred and Poisson thrown on the torus (48de32b), the
+shadow bias's slope term (edd90a1), the plan's scene summary and scale-aware auto defaults, and
+the new examples (software_map maps examples/data, so it moves whenever a data file is added);
+`python -m tests.test_effect_rules` prints the current ones."""
 
 
 def edge_pipeline(name: str) -> dict:

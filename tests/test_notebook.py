@@ -90,7 +90,10 @@ async def until_done(url: str) -> tuple[list[dict[str, Any]], bytes]:
         while not metas or metas[-1]["frame"] < metas[-1]["frames"]:
             if metas:
                 await ws.send_json({"type": "ack"})
-            metas.append(json.loads(await ws.receive_str(timeout=60)))
+            meta = json.loads(await ws.receive_str(timeout=60))
+            while meta["type"] != "frame":  # the view's state (controls, file status)
+                meta = json.loads(await ws.receive_str(timeout=60))
+            metas.append(meta)
             data = await ws.receive_bytes(timeout=60)
     return metas, data
 
