@@ -169,13 +169,33 @@ def probe_after_main_thread_render() -> str:
     return ""
 
 
-def test_show_after_moderngl_rendered_elsewhere_says_why() -> None:
-    """moderngl used on the main thread first (mfpipe.render in a kernel): show's error says
-    that its context stays on that thread and what to do, not a driver limit of 0."""
+def probe_render_after_show() -> str:
+    """In a fresh process: show with moderngl, then render with moderngl on the main thread;
+    the error render raises (none: '')."""
+    shown = mfpipe.show(PIPELINE, "moderngl")
+    try:
+        mfpipe.render(PIPELINE, "moderngl")
+    except mfpipe.BackendUnavailable as exc:
+        return str(exc)
+    finally:
+        shown.stop()
+    return ""
+
+
+@pytest.mark.parametrize(
+    ("probe", "owner", "caller"),
+    [
+        (probe_after_main_thread_render, "MainThread", "mfpipe-render"),
+        (probe_render_after_show, "mfpipe-render", "MainThread"),
+    ],
+)
+def test_moderngl_on_a_second_thread_says_why(probe: Any, owner: str, caller: str) -> None:
+    """moderngl used on one thread first (mfpipe.render in a kernel, or a show): using it on
+    another says which thread holds the EGL context and what to do, not a driver limit of 0."""
     require_available("moderngl")
     with ProcessPoolExecutor(1, mp_context=multiprocessing.get_context("spawn")) as pool:
-        error = pool.submit(probe_after_main_thread_render).result(timeout=180)
-    assert "another thread" in error and "backend='warp'" in error
+        error = pool.submit(probe).result(timeout=180)
+    assert f"current on thread '{owner}" in error and caller in error and "warp" in error
 
 
 _KEPT: list[Any] = []

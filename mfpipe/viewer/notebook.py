@@ -19,11 +19,8 @@ kernel, before show), show needs backend="warp" or a new kernel.
 from __future__ import annotations
 
 import asyncio
-import ctypes
-import ctypes.util
 import html
 import secrets
-import sys
 import threading
 import time
 from collections.abc import Coroutine
@@ -35,7 +32,6 @@ import numpy as np
 from aiohttp import web
 
 from mfpipe.api import PipelineLike
-from mfpipe.errors import BackendUnavailable
 from mfpipe.loader import load
 from mfpipe.viewer.server import LOCAL, make_app
 from mfpipe.viewer.view import View, encode, render_thread
@@ -124,17 +120,6 @@ class Shown:
             on_loop(runner.cleanup())
 
 
-def _moderngl_elsewhere() -> bool:
-    """In the render thread: whether moderngl's one EGL context was made, on another thread
-    (none is current here), so that moderngl cannot render here."""
-    context = sys.modules.get("mfpipe.backends.moderngl.context")
-    if context is None or not context._SHARED:
-        return False
-    egl = ctypes.CDLL(ctypes.util.find_library("EGL") or "libEGL.so.1")
-    egl.eglGetCurrentContext.restype = ctypes.c_void_p
-    return not egl.eglGetCurrentContext()
-
-
 async def _start(view: View, port: int) -> tuple[web.AppRunner, str]:
     """Serve view on 127.0.0.1:port (0: a free one) behind a new token, once its renderer
     opened and drew frame 1; the runner and the page's URL."""
@@ -167,19 +152,7 @@ def show(
 
     async def start() -> tuple[View, web.AppRunner, str]:
         view = View(loaded, backend, size=size)  # its asyncio.Event belongs to this loop
-        try:
-            return view, *(await _start(view, port))
-        except BackendUnavailable as exc:
-            if not await asyncio.get_running_loop().run_in_executor(
-                render_thread(), _moderngl_elsewhere
-            ):
-                raise
-            raise BackendUnavailable(
-                "mfpipe.show: moderngl rendered on another thread of this process first "
-                "(mfpipe.render in this kernel?) and its one EGL context stays there, while "
-                "show renders on the viewer's thread: show with backend='warp', or restart the "
-                "kernel and show before rendering with moderngl"
-            ) from exc
+        return view, *(await _start(view, port))
 
     view, runner, url = on_loop(start())
     assert view.renderer is not None

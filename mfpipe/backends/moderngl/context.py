@@ -5,6 +5,7 @@ from __future__ import annotations
 import ctypes
 import functools
 import re
+import threading
 from collections.abc import Callable
 from dataclasses import dataclass
 from importlib import resources
@@ -214,6 +215,18 @@ def shader_source(name: str, defines: dict[str, object] | None = None) -> str:
     return "\n".join([version, *lines, body])
 
 
+_CURRENT_ON = ["none"]
+"""The name of the thread the shared context was last made current on (for the error)."""
+
+
+@functools.cache
+def _egl() -> ctypes.CDLL:
+    """libEGL, which glcontext's EGL backend makes its contexts current through."""
+    egl = ctypes.CDLL("libEGL.so.1")
+    egl.eglGetCurrentContext.restype = ctypes.c_void_p
+    return egl
+
+
 @functools.cache
 def _libgl() -> ctypes.CDLL:
     """libGL, which glcontext's EGL backend loads too (its entry points use the current context)."""
@@ -232,10 +245,19 @@ class Resources:
         return obj
 
     def activate(self) -> None:
-        """Make this context current and leave it current (call first in every backend call)."""
+        """Make this context current and leave it current (call first in every backend call);
+        BackendUnavailable, saying why, where EGL keeps it current on another thread."""
         # glcontext's EGL __exit__ does not restore the previous context: after a nested
         # `with ctx:` none is current and later calls draw nothing. So enter, never exit.
         self.ctx.__enter__()
+        if not _egl().eglGetCurrentContext():
+            raise BackendUnavailable(
+                f"moderngl: the process's one EGL context is current on thread "
+                f"{_CURRENT_ON[0]!r}, where moderngl rendered first, and EGL binds a context to "
+                f"one thread at a time: render with moderngl from that thread (thread "
+                f"{threading.current_thread().name!r} cannot), or use the warp backend here"
+            )
+        _CURRENT_ON[0] = threading.current_thread().name
 
     def live(self) -> int:
         """How many tracked GL objects are not released yet."""
