@@ -1,4 +1,5 @@
-"""The accumulate pass: acc += (IF - acc) * weight into ping-pong targets of the plan's format.
+"""The accumulate pass: acc += (IF - acc) * weight into targets of the plan's format, in place
+(framebuffer fetch) or ping-pong.
 
 rgba32f targets have a second rgba32f attachment, the compensated sum's rounding residual."""
 
@@ -20,16 +21,19 @@ TARGET_BYTES = {"rgba32f": 16, "rgba16f": 8, "rgba8": 4}
 
 
 class AccumulatePass:
-    """Reads the previous target and the IF, writes the other target, then swaps (no blending)."""
+    """Blends the IF into the multi-frame without GL blending: in place with framebuffer fetch
+    where the driver has it (session.fetch), else read from one target, written to the other
+    and swapped (ping-pong)."""
 
     readable: ClassVar[frozenset[str]] = frozenset({"accumulated"})
     pass_name: ClassVar[str] = "accumulate"
 
     @staticmethod
     def memory(scene: PreparedScene, plan: Plan) -> int:
-        """Bytes of the two targets (and the two rgba32f residuals of the compensated sum)."""
-        return plan.size[0] * plan.size[1] * (2 * TARGET_BYTES[plan.accumulation_format]
-                                        + (2 * 16 if plan.accumulation_format == "rgba32f" else 0))
+        """Bytes of the target (and the rgba32f residual of the compensated sum) in place; the
+        ping-pong fallback makes twice that (an estimate may be low, never high)."""
+        fmt = plan.accumulation_format
+        return plan.size[0] * plan.size[1] * (TARGET_BYTES[fmt] + (16 if fmt == "rgba32f" else 0))
 
     def __init__(self, session: Session, scene: PreparedScene, plan: Plan,
                  passes: Mapping[str, Any]) -> None:
@@ -38,16 +42,21 @@ class AccumulatePass:
         self.shade = passes["shade"]
         dtype, bits = FORMATS[fmt]
         self.stochastic = plan.rounding == "stochastic"
-        defines = {"FORMAT": bits, "STOCHASTIC": int(self.stochastic)}
+        self.in_place = session.fetch
+        defines = {"FORMAT": bits, "STOCHASTIC": int(self.stochastic), "FETCH": int(session.fetch)}
         self.program = res.program("fullscreen.vert.glsl", "accumulate.frag.glsl", defines)
         self.program["frame_map"] = 0
-        self.program["acc_map"] = 1
         self.compensated = fmt == "rgba32f"
-        if self.compensated:
-            self.program["residual_map"] = 2
+        if not self.in_place:
+            self.program["acc_map"] = 1
+            if self.compensated:
+                self.program["residual_map"] = 2
         self.vao = res.vertex_array(self.program, [])
-        self.targets = [res.texture(size, 4, dtype) for _ in range(2)]
-        self.residuals = [res.texture(size, 4, "f4") for _ in range(2)] if self.compensated else []
+        copies = 1 if self.in_place else 2
+        self.targets = [res.texture(size, 4, dtype) for _ in range(copies)]
+        self.residuals = (
+            [res.texture(size, 4, "f4") for _ in range(copies)] if self.compensated else []
+        )
         self.framebuffers = [
             res.framebuffer([t, *self.residuals[k : k + 1]]) for k, t in enumerate(self.targets)
         ]
@@ -68,10 +77,11 @@ class AccumulatePass:
         if self.stochastic:
             program["noise_base"].value = noise_base
         self.shade.frame.use(0)
-        self.result.use(1)
-        if self.compensated:
-            self.residuals[self.current].use(2)
-        self.current = 1 - self.current
+        if not self.in_place:
+            self.result.use(1)
+            if self.compensated:
+                self.residuals[self.current].use(2)
+            self.current = 1 - self.current
         self.framebuffers[self.current].use()
         self.ctx.enable_only(moderngl.NOTHING)
         self.vao.render(moderngl.TRIANGLES, vertices=3)

@@ -14,6 +14,7 @@ from mfpipe.backends.moderngl.context import (
     Resources,
     Session,
     create_context,
+    has_framebuffer_fetch,
     is_software,
     renderer,
     shared_context,
@@ -65,7 +66,7 @@ class ModernGLBackend(PassTableBackend):
         res = Resources(shared_context(create_context))
         try:
             res.reset()
-            return Session(res, Limits.of(res.ctx))
+            return Session(res, Limits.of(res.ctx), has_framebuffer_fetch(res.ctx))
         except BaseException:
             res.release()
             raise

@@ -355,13 +355,25 @@ def read_texture(texture: moderngl.Texture) -> np.ndarray:
     return image / np.float32(255.0) if texture.dtype == "f1" else image
 
 
+FRAMEBUFFER_FETCH = "GL_EXT_shader_framebuffer_fetch"
+"""The extension that lets a fragment shader read its own pixel of the target it writes (Mesa
+has it; NVIDIA's desktop drivers do not): the accumulation then works in place."""
+
+
+def has_framebuffer_fetch(ctx: moderngl.Context) -> bool:
+    """Whether ctx's driver offers FRAMEBUFFER_FETCH."""
+    return FRAMEBUFFER_FETCH in ctx.extensions
+
+
 @dataclass
 class Session:
     """The GL objects of one open(): every one made through res; the vertices once uploaded
-    (what each pass implementation is made from)."""
+    (what each pass implementation is made from); fetch: whether the driver has framebuffer
+    fetch."""
 
     res: Resources
     limits: Limits
+    fetch: bool = False
     vertices: moderngl.Buffer | None = None
 
 

@@ -9,19 +9,32 @@
 //     exactly representable.
 //   FORMAT 8: floor(clamp(v, 0, 1) * 255 + u) / 255 with u = 0.5 (nearest) or
 //     u = noise_unit(x, y, frame, seed) (STOCHASTIC 1); k / 255 converts to unorm exactly.
+// FETCH 1 (GL_EXT_shader_framebuffer_fetch): acc and residual are read from the target being
+// written, in place (each pixel reads only itself); FETCH 0: from the other target of a
+// ping-pong pair, by texelFetch, which costs a software rasterizer several times more.
+
+#if FETCH
+#extension GL_EXT_shader_framebuffer_fetch : require
+#endif
 
 uniform sampler2D frame_map;
-uniform sampler2D acc_map;
 uniform float weight;
+#if FETCH
+layout(location = 0) precise inout vec4 acc;
+#if FORMAT == 32
+layout(location = 1) precise inout vec4 residual;
+#endif
+#else
+uniform sampler2D acc_map;
+layout(location = 0) precise out vec4 acc;
 #if FORMAT == 32
 uniform sampler2D residual_map;
 layout(location = 1) precise out vec4 residual;
 #endif
+#endif
 #if STOCHASTIC
 uniform uint noise_base;  // (frame * 26699 + seed * 104729) mod 2^32
 #endif
-
-layout(location = 0) precise out vec4 acc;
 
 #if FORMAT == 16
 float round_half(float v) {
@@ -58,14 +71,22 @@ float noise_unit(uvec2 p) {
 void main() {
     ivec2 pixel = ivec2(gl_FragCoord.xy);
     vec4 frame = texelFetch(frame_map, pixel, 0);
+#if FETCH
+    vec4 previous = acc;
+#else
     vec4 previous = texelFetch(acc_map, pixel, 0);
+#endif
 #if FORMAT == 32
     if (weight == 1.0) {
         acc = frame;
         residual = vec4(0.0);
         return;
     }
+#if FETCH
+    vec4 r = residual;
+#else
     vec4 r = texelFetch(residual_map, pixel, 0);
+#endif
     precise vec4 y = r + ((frame - previous) - r) * weight;
     precise vec4 s = previous + y;
     precise vec4 t = s - previous;

@@ -1,0 +1,128 @@
+"""Before/after timings of two source trees, interleaved, with the images compared byte for byte.
+
+Usage: ``python -m benchmarks.ab_compare --base OLD_TREE --new NEW_TREE --backend warp``
+(a tree is a checkout of mfpipe, e.g. ``git archive HEAD~1 | tar -x -C /tmp/old``). One worker
+process per tree opens the same benchmark case (benchmarks.scenarios) with that tree's code;
+the workers then render one MF32 each in turn, base, new, base, new, ..., so that a change of
+load on a shared machine hits both alike. It prints each round's ms per frame, the medians and
+the median of the per-round ratios new / base, and whether the two multi-frames have the same
+bytes (a speed-up must not move a pixel).
+"""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import json
+import os
+import statistics
+import subprocess
+import sys
+from pathlib import Path
+
+FRAMES = 32
+"""Frames of the multi-frame each turn renders (the README's MF32)."""
+
+
+def worker(backend: str, scene: str, effects: str, size: str) -> None:
+    """Open the case with the code on sys.path, then render an MF32 per line read from stdin,
+    answering its ms per frame and the sha256 of the multi-frame as one JSON line."""
+    import warnings
+
+    import mfpipe
+    from benchmarks.scenarios import pipeline
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # 'nothing varies' for the no-effects stack
+        r = mfpipe.Renderer(pipeline(scene, effects, size, FRAMES), backend=backend)
+    with r:
+        r.step(2)  # warm-up: first-use costs are set-up, not frame time
+        print(json.dumps({"ready": True}), flush=True)
+        for _ in sys.stdin:
+            times: list[float] = []
+            for _ in range(FRAMES // r.frames):  # n = 1 (no effects): its frame, 32 times
+                r.restart()
+                r.run()
+                times += r.frame_times
+            digest = hashlib.sha256(r.image().tobytes()).hexdigest()
+            ms = 1000 * sum(times) / len(times)
+            print(json.dumps({"ms": ms, "sha256": digest}), flush=True)
+
+
+def start(tree: Path, args: argparse.Namespace) -> subprocess.Popen:
+    """A worker running tree's mfpipe (PYTHONPATH=tree), once it has opened its renderer."""
+    env = {**os.environ, "PYTHONPATH": str(tree)}
+    command = [sys.executable, __file__, "--worker", "--backend", args.backend, "--scene",
+               args.scene, "--effects", args.effects, "--size", args.size]
+    process = subprocess.Popen(command, env=env, cwd=tree, stdin=subprocess.PIPE,
+                               stdout=subprocess.PIPE, text=True)
+    if not json.loads(process.stdout.readline() or "{}").get("ready"):  # type: ignore[union-attr]
+        raise RuntimeError(f"the worker of {tree} did not start (see its errors above)")
+    return process
+
+
+def turn(process: subprocess.Popen) -> dict:
+    """One MF32 of a worker: its ms per frame and image digest."""
+    process.stdin.write("go\n")  # type: ignore[union-attr]
+    process.stdin.flush()  # type: ignore[union-attr]
+    return json.loads(process.stdout.readline())  # type: ignore[union-attr]
+
+
+def compare(args: argparse.Namespace) -> str:
+    """The rounds, medians, ratio and image check as text."""
+    trees = {"base": Path(args.base).resolve(), "new": Path(args.new).resolve()}
+    before = os.getloadavg()
+    workers = {name: start(tree, args) for name, tree in trees.items()}
+    results: dict[str, list[dict]] = {name: [] for name in trees}
+    try:
+        for _ in range(args.rounds):
+            for name, process in workers.items():
+                results[name].append(turn(process))
+    finally:
+        for process in workers.values():
+            process.stdin.close()  # type: ignore[union-attr]
+            process.wait()
+    after = os.getloadavg()
+    base = [r["ms"] for r in results["base"]]
+    new = [r["ms"] for r in results["new"]]
+    ratios = [n / b for b, n in zip(base, new, strict=True)]
+    same = {r["sha256"] for r in results["base"] + results["new"]}
+    lines = [
+        f"{args.backend}, {args.scene}, {args.size}, {args.effects}: MF{FRAMES}, "
+        f"{args.rounds} interleaved rounds; load average {before[0]:.1f} before, "
+        f"{after[0]:.1f} after",
+        "base ms/frame: " + ", ".join(f"{v:.1f}" for v in base),
+        "new  ms/frame: " + ", ".join(f"{v:.1f}" for v in new),
+        f"median base {statistics.median(base):.1f}, new {statistics.median(new):.1f} ms/frame; "
+        f"new/base per round: median {statistics.median(ratios):.3f} "
+        f"(min {min(ratios):.3f}, max {max(ratios):.3f}); fastest rounds new/base "
+        f"{min(new) / min(base):.3f} (load only adds time: the least disturbed pair)",
+        "images: " + ("byte-identical" if len(same) == 1 else f"DIFFER ({len(same)} digests)"),
+    ]
+    return "\n".join(lines)
+
+
+def main(argv: list[str]) -> int:
+    """Compare the trees (or, with --worker, serve as one tree's worker)."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)
+    parser.add_argument("--base", help="the tree before the change")
+    parser.add_argument("--new", default=".", help="the tree after it (default: here)")
+    parser.add_argument("--backend", default="warp")
+    parser.add_argument("--scene", default="large")
+    parser.add_argument("--effects", default="all")
+    parser.add_argument("--size", default="1280x720")
+    parser.add_argument("--rounds", type=int, default=5)
+    args = parser.parse_args(argv)
+    if args.worker:
+        worker(args.backend, args.scene, args.effects, args.size)
+        return 0
+    if not args.base:
+        parser.error("--base TREE is required")
+    text = compare(args)
+    print(text)
+    return 0 if "byte-identical" in text else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))
