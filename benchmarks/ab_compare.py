@@ -5,8 +5,9 @@ Usage: ``python -m benchmarks.ab_compare --base OLD_TREE --new NEW_TREE --backen
 process per tree opens the same benchmark case (benchmarks.scenarios) with that tree's code;
 the workers then render one MF32 each in turn, base, new, base, new, ..., so that a change of
 load on a shared machine hits both alike. It prints each round's ms per frame, the medians and
-the median of the per-round ratios new / base, and whether the two multi-frames have the same
-bytes (a speed-up must not move a pixel).
+the median of the per-round ratios new / base, in wall time and in the process's CPU time (the
+work done, which other load on the machine disturbs far less than the wall time), and whether
+the two multi-frames have the same bytes (a speed-up must not move a pixel).
 """
 
 from __future__ import annotations
@@ -18,6 +19,7 @@ import os
 import statistics
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 FRAMES = 32
@@ -26,7 +28,8 @@ FRAMES = 32
 
 def worker(backend: str, scene: str, effects: str, size: str) -> None:
     """Open the case with the code on sys.path, then render an MF32 per line read from stdin,
-    answering its ms per frame and the sha256 of the multi-frame as one JSON line."""
+    answering its wall and CPU ms per frame (the process's, all threads: llvmpipe's and warp's
+    launch threads too) and the sha256 of the multi-frame as one JSON line."""
     import warnings
 
     import mfpipe
@@ -40,13 +43,15 @@ def worker(backend: str, scene: str, effects: str, size: str) -> None:
         print(json.dumps({"ready": True}), flush=True)
         for _ in sys.stdin:
             times: list[float] = []
+            cpu = time.process_time()
             for _ in range(FRAMES // r.frames):  # n = 1 (no effects): its frame, 32 times
                 r.restart()
                 r.run()
                 times += r.frame_times
+            cpu_ms = 1000 * (time.process_time() - cpu) / len(times)
             digest = hashlib.sha256(r.image().tobytes()).hexdigest()
             ms = 1000 * sum(times) / len(times)
-            print(json.dumps({"ms": ms, "sha256": digest}), flush=True)
+            print(json.dumps({"ms": ms, "cpu_ms": cpu_ms, "sha256": digest}), flush=True)
 
 
 def start(tree: Path, args: argparse.Namespace) -> subprocess.Popen:
@@ -83,22 +88,26 @@ def compare(args: argparse.Namespace) -> str:
             process.stdin.close()  # type: ignore[union-attr]
             process.wait()
     after = os.getloadavg()
-    base = [r["ms"] for r in results["base"]]
-    new = [r["ms"] for r in results["new"]]
-    ratios = [n / b for b, n in zip(base, new, strict=True)]
-    same = {r["sha256"] for r in results["base"] + results["new"]}
     lines = [
         f"{args.backend}, {args.scene}, {args.size}, {args.effects}: MF{FRAMES}, "
         f"{args.rounds} interleaved rounds; load average {before[0]:.1f} before, "
         f"{after[0]:.1f} after",
-        "base ms/frame: " + ", ".join(f"{v:.1f}" for v in base),
-        "new  ms/frame: " + ", ".join(f"{v:.1f}" for v in new),
-        f"median base {statistics.median(base):.1f}, new {statistics.median(new):.1f} ms/frame; "
-        f"new/base per round: median {statistics.median(ratios):.3f} "
-        f"(min {min(ratios):.3f}, max {max(ratios):.3f}); fastest rounds new/base "
-        f"{min(new) / min(base):.3f} (load only adds time: the least disturbed pair)",
-        "images: " + ("byte-identical" if len(same) == 1 else f"DIFFER ({len(same)} digests)"),
     ]
+    for key, what in (("ms", "wall"), ("cpu_ms", "CPU")):
+        base = [r[key] for r in results["base"]]
+        new = [r[key] for r in results["new"]]
+        ratios = [n / b for b, n in zip(base, new, strict=True)]
+        lines += [
+            f"{what} ms/frame, base: " + ", ".join(f"{v:.1f}" for v in base),
+            f"{what} ms/frame, new:  " + ", ".join(f"{v:.1f}" for v in new),
+            f"{what}: median base {statistics.median(base):.1f}, new "
+            f"{statistics.median(new):.1f}; new/base per round: median "
+            f"{statistics.median(ratios):.3f} (min {min(ratios):.3f}, max {max(ratios):.3f}); "
+            f"fastest rounds {min(new) / min(base):.3f}",
+        ]
+    same = {r["sha256"] for r in results["base"] + results["new"]}
+    lines.append(
+        "images: " + ("byte-identical" if len(same) == 1 else f"DIFFER ({len(same)} digests)"))
     return "\n".join(lines)
 
 

@@ -14,7 +14,7 @@ visibility buffer), then for the geometry pass ``resolve`` (G-buffer). Rules:
 * Resolve: world position = (world / w plane) / (1 / w plane) at the pixel (llvmpipe's
   perspective-correct interpolation); flat normal and colour of the face.
 
-On the CPU the rasterizer runs one thread per triangle piece and row band (bands in parallel,
+On the CPU one thread draws every triangle piece into one row band (bands in parallel,
 see context.Launcher); on CUDA one thread per piece and band of GPU_BAND rows, so that large
 triangles (the ground) do not serialise.
 """
@@ -68,29 +68,21 @@ def triangle_bytes(scene: PreparedScene) -> int:
 
 
 
-@wp.kernel
-def rasterize(
-    tris: wp.array(dtype=ScreenTriangle),
-    slot0: int,
+@wp.func
+def fill_rows(
+    t: ScreenTriangle,
+    ylo: int,
+    yhi: int,
     width: int,
-    row0: int,
-    band: int,
-    row_end: int,
     keys: wp.array(dtype=wp.uint64),
     depths: wp.array(dtype=wp.uint32),
     depth_only: int,
 ):
-    """Depth-test the pixels of one triangle piece inside one band of rows.
+    """Depth-test the pixels of one triangle piece in rows ylo..yhi (inclusive).
 
     Into keys (depth and triangle), or with depth_only into depths (the depth's bits alone:
     for a depth map, which triangle won does not matter, and the test keeps the same maximum).
     """
-    s, b = wp.tid()
-    t = tris[slot0 + s]
-    ylo = wp.max(t.box[2], row0 + b * band)
-    yhi = wp.min(t.box[3], wp.min(row0 + (b + 1) * band, row_end) - 1)
-    if ylo > yhi:
-        return
     xlo = t.box[0]
     xhi = t.box[1]
     one = wp.int64(SUBPIXEL)
@@ -132,6 +124,52 @@ def rasterize(
             elif entered:
                 break  # a row crosses a triangle in one span
             e = e + e_step
+
+
+@wp.kernel
+def rasterize(
+    tris: wp.array(dtype=ScreenTriangle),
+    slot0: int,
+    width: int,
+    row0: int,
+    band: int,
+    row_end: int,
+    keys: wp.array(dtype=wp.uint64),
+    depths: wp.array(dtype=wp.uint32),
+    depth_only: int,
+):
+    """CUDA: one thread per triangle piece and band of rows (see fill_rows)."""
+    s, b = wp.tid()
+    t = tris[slot0 + s]
+    ylo = wp.max(t.box[2], row0 + b * band)
+    yhi = wp.min(t.box[3], wp.min(row0 + (b + 1) * band, row_end) - 1)
+    if ylo <= yhi:
+        fill_rows(t, ylo, yhi, width, keys, depths, depth_only)
+
+
+@wp.kernel
+def rasterize_band(
+    tris: wp.array(dtype=ScreenTriangle),
+    slot0: int,
+    count: int,
+    width: int,
+    row0: int,
+    row_end: int,
+    keys: wp.array(dtype=wp.uint64),
+    depths: wp.array(dtype=wp.uint32),
+    depth_only: int,
+):
+    """CPU: one thread draws the rows [row0, row_end) of every piece in turn (see fill_rows).
+
+    A loop, not a thread per piece: most pieces miss a band, and on warp's CPU device a thread
+    that only finds that costs more than the test in a loop. The depth test is a maximum, so
+    the order of the pieces does not change the result."""
+    for s in range(count):
+        box = tris[slot0 + s].box
+        ylo = wp.max(box[2], row0)
+        yhi = wp.min(box[3], row_end - 1)
+        if ylo <= yhi:
+            fill_rows(tris[slot0 + s], ylo, yhi, width, keys, depths, depth_only)
 
 
 @wp.kernel
@@ -265,8 +303,8 @@ class Rasterizer:
         if launcher.cpu:
             def band(start: int, stop: int) -> None:
                 for slot0, count in pieces:
-                    wp.launch(rasterize, dim=(count, 1), inputs=[
-                        self.tris, slot0, width, start, stop - start, stop, *targets],
+                    wp.launch(rasterize_band, dim=1, inputs=[
+                        self.tris, slot0, count, width, start, stop, *targets],
                         device=self.device)
 
             launcher.run(band, height, per_worker=BANDS_PER_WORKER)
