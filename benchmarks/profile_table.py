@@ -5,6 +5,11 @@ Each round renders one MF32 per backend unprofiled, then one profiled (mfpipe.pr
 load change on a shared machine hits both backends alike; the table holds the medians over the
 rounds of each pass's ms per frame and share (of the profiled frame), the unprofiled frame
 and the load average.
+
+``--clock cpu`` times with the process's CPU time instead of the wall clock (every time the
+renderers take, passes and frames, all threads summed: warp's launch threads, llvmpipe's):
+the work each pass does, which other load on a shared machine disturbs far less than the wall
+time; a pass spread over two busy cores shows about twice its wall time.
 """
 
 from __future__ import annotations
@@ -13,7 +18,10 @@ import argparse
 import os
 import statistics
 import sys
+import time
 from collections import defaultdict
+from collections.abc import Iterator
+from contextlib import contextmanager
 
 from benchmarks.bench_backends import multi_frame, renderer
 from mfpipe import profile
@@ -22,6 +30,19 @@ from mfpipe import profile
 def _load() -> str:
     """The 1, 5 and 15 minute load averages (a 2-core machine is full at 2)."""
     return ", ".join(f"{v:.1f}" for v in os.getloadavg())
+
+
+@contextmanager
+def clock(kind: str) -> Iterator[None]:
+    """Within the block, time.perf_counter (which the renderer times with) reads the given
+    clock: "wall" (unchanged) or "cpu" (time.process_time, the process's CPU seconds)."""
+    wall = time.perf_counter
+    if kind == "cpu":
+        time.perf_counter = time.process_time
+    try:
+        yield
+    finally:
+        time.perf_counter = wall
 
 
 def measure(
@@ -49,15 +70,18 @@ def measure(
     return rows, unprofiled
 
 
-def table(backends: list[str], scene: str, effects: str, size: str, rounds: int) -> str:
-    """The markdown table (and the load before and after)."""
+def table(
+    backends: list[str], scene: str, effects: str, size: str, rounds: int, kind: str = "wall"
+) -> str:
+    """The markdown table (and the load before and after), timed with the clock kind."""
     before = _load()
-    rows, unprofiled = measure(backends, scene, effects, size, rounds)
+    with clock(kind):
+        rows, unprofiled = measure(backends, scene, effects, size, rounds)
     after = _load()
     head = " | ".join(f"{b} ms/frame | {b} share" for b in backends)
     ratio = len(backends) == 2
     lines = [
-        f"{scene}, {size}, {effects}: MF32, medians of {rounds} interleaved rounds; "
+        f"{scene}, {size}, {effects}: MF32, {kind} clock, medians of {rounds} interleaved rounds; "
         f"load average {before} before, {after} after",
         "",
         f"| pass | {head} |" + (f" {backends[1]}/{backends[0]} |" if ratio else ""),
@@ -92,9 +116,10 @@ def main(argv: list[str]) -> int:
     parser.add_argument("--effects", default="all")
     parser.add_argument("--size", default="1280x720")
     parser.add_argument("--rounds", type=int, default=3)
+    parser.add_argument("--clock", choices=("wall", "cpu"), default="wall")
     args = parser.parse_args(argv)
     backends = [b for b in args.backends.split(",") if b]
-    print(table(backends, args.scene, args.effects, args.size, args.rounds))
+    print(table(backends, args.scene, args.effects, args.size, args.rounds, args.clock))
     return 0
 
 

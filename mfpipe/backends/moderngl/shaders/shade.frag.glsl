@@ -10,12 +10,27 @@
 // the pixel's slope to the light (mfpipe.effects.soft_shadows.shadow_bias). Uncovered pixels get
 // the background, alpha 1.
 
+// FETCH 1 (GL_EXT_shader_framebuffer_fetch): the G-buffer position and the AO are attachments
+// 1 and 2 of this pass's target, read in place (each pixel reads only itself) and never
+// written: their colour masks are off (llvmpipe 22.3 stores junk into an inout attachment that
+// a shader leaves unchanged, even when it assigns the value it read); FETCH 0: read by
+// texelFetch, which costs a software rasterizer several times more.
+#if FETCH
+#extension GL_EXT_shader_framebuffer_fetch : require
+#endif
+
+#if FETCH
+layout(location = 1) inout vec4 position_in;  // xyz world position, w = face index + 1
+#else
 uniform sampler2D position_map;  // xyz world position, w = face index + 1 (0: background)
+#endif
 uniform vec3 light_dir;
 uniform float light_intensity;
 uniform float ambient;
 uniform vec3 background;
-#if HAS_SSAO
+#if HAS_SSAO && FETCH
+layout(location = 2) inout float ao_in;
+#elif HAS_SSAO
 uniform sampler2D ao_map;
 #endif
 #if HAS_SHADOW
@@ -26,13 +41,17 @@ uniform float shadow_slope_bias;
 uniform float shadow_max_slope;
 #endif
 
-out vec4 frame;
+layout(location = 0) out vec4 frame;
 
 #include "faces.glsl"
 
 void main() {
     ivec2 pixel = ivec2(gl_FragCoord.xy);
+#if FETCH
+    vec4 position = position_in;
+#else
     vec4 position = texelFetch(position_map, pixel, 0);
+#endif
     if (position.w == 0.0) {
         frame = vec4(background, 1.0);
         return;
@@ -42,7 +61,11 @@ void main() {
     vec3 albedo = face_texel(2 * face + 1).rgb;
     float ao = 1.0;
 #if HAS_SSAO
+#if FETCH
+    ao = ao_in;
+#else
     ao = texelFetch(ao_map, pixel, 0).r;
+#endif
 #endif
     float s = 1.0;
 #if HAS_SHADOW
