@@ -69,12 +69,16 @@ EDGE = {
 }
 """Small pipelines for each branch a rule takes (still effects, n = 1, orders and seeds)."""
 OLD_PLANS = {
+    "example:airports": "942c6dc633f35f45",
     "example:bench_large": "f4aebad56854e41c",
     "example:bench_medium": "e36011acbf9931e9",
     "example:bench_small": "8ef869996e400ac7",
     "example:montreal": "6ae8388d1b29062b",
-    "example:software_map": "f4e9ce18170a922e",
+    "example:montreal_legend": "6ae8388d1b29062b",
+    "example:software_map": "f15184a4b73bee57",
+    "example:us_airports": "549891844f9d6644",
     "example:voronoi": "6814ca13f1e3ad92",
+    "example:world": "903ead388b9d4108",
     "edge:nothing": "64ee1e4cbef04200",
     "edge:coc_zero": "8c1af9947c9c34fd",
     "edge:hard_light": "bd09624d59003944",
@@ -83,7 +87,6 @@ OLD_PLANS = {
     "edge:one_frame": "7da5eb1c1783424f",
     "edge:rgba8": "c44a5d83eedf0edb",
     "edge:disabled": "e4e53fb35ea4c8e4",
-    "example:us_airports": "941a75339db4189c",
 }
 """digest() of each case's plan as planned by make_plan's isinstance chain (commit a792171), on
 this machine, then with the kernels centred and Poisson thrown on the torus (48de32b), the

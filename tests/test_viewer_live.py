@@ -266,3 +266,26 @@ def test_no_page_no_accumulation(backend: str) -> None:
             await ws.close()
 
     asyncio.run(main())
+
+
+def test_an_auto_radius_slider_starts_at_the_resolved_radius(backend: str) -> None:
+    """SSAO with radius auto (the built-in pipeline's): its slider shows the radius the plan
+    resolved, and moving it sets a number, the slider's range kept from the auto value."""
+    data = {**PIPELINE, "effects": [{"type": "ssao"}]}
+
+    async def test(client: TestClient, ws: ClientWebSocketResponse, view: View) -> None:
+        resolved = view.renderer.plan.scene["auto"]["ssao radius"]
+        (slider,) = view.controls_message()["controls"][0]["sliders"]
+        assert slider["value"] == pytest.approx(resolved)
+        await ws.send_json({"type": "ack"})
+        version = view.version
+        await ws.send_json(
+            {"type": "effect", "effect": "ssao", "name": "radius", "value": 2.0 * resolved}
+        )
+        image = await settled(ws, view, version)
+        (moved,) = view.controls_message()["controls"][0]["sliders"]
+        assert moved["value"] == pytest.approx(2.0 * resolved)
+        assert (moved["min"], moved["max"]) == (slider["min"], slider["max"])
+        assert np.array_equal(pixels(image), fresh(view.data, backend))
+
+    run_view(backend, test, data=data)

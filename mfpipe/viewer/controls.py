@@ -39,8 +39,11 @@ def light_direction(azimuth: float, elevation: float) -> list[float]:
     return [math.cos(el) * math.cos(az), math.cos(el) * math.sin(az), math.sin(el)]
 
 
-def _value(data: dict[str, Any], effect: dict[str, Any], name: str) -> float:
-    """A slider's current value in the pipeline data."""
+def _value(
+    data: dict[str, Any], effect: dict[str, Any], name: str, auto: dict[str, Any]
+) -> float:
+    """A slider's current value in the pipeline data; an `auto` one as the plan resolved it
+    (auto: the plan's resolved values, e.g. 'ssao radius')."""
     light = data["scene"]["light"]
     if name == "azimuth":
         return light_angles(light["direction"])[0]
@@ -48,7 +51,8 @@ def _value(data: dict[str, Any], effect: dict[str, Any], name: str) -> float:
         return light_angles(light["direction"])[1]
     if name == "angular_radius":
         return float(light["angular_radius"])
-    return float(effect[name])
+    value = effect[name]
+    return float(auto[f"{effect['type']} {name}"] if value == "auto" else value)
 
 
 def _range(name: str, start: float) -> tuple[float, float, float]:
@@ -64,17 +68,19 @@ def _range(name: str, start: float) -> tuple[float, float, float]:
     return 0.0, max(15.0, start), 0.1  # angular_radius, degrees (the schema allows up to 45)
 
 
-def describe(data: dict[str, Any], ranges_from: dict[str, Any]) -> list[dict[str, Any]]:
+def describe(
+    data: dict[str, Any], ranges_from: dict[str, Any], auto: dict[str, Any]
+) -> list[dict[str, Any]]:
     """The controls of data's effects for the page: type, enabled and each slider's name, value
     and range (the ranges from ranges_from, the file's pipeline, so they stay put while the
-    sliders move)."""
+    sliders move); auto values as the plan resolved them (see _value)."""
     controls = []
     for effect in data["effects"]:
         base = next((e for e in ranges_from["effects"] if e["type"] == effect["type"]), effect)
         sliders = []
         for name in SLIDERS.get(effect["type"], ()):
-            low, high, step = _range(name, _value(ranges_from, base, name))
-            value = _value(data, effect, name)
+            low, high, step = _range(name, _value(ranges_from, base, name, auto))
+            value = _value(data, effect, name, auto)
             sliders.append(
                 {
                     "name": name,

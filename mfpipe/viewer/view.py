@@ -149,7 +149,10 @@ class View:
         self.changed = False
         self.focus: tuple[int, int] | None = None
         """A pixel (x, y, top row first) clicked to focus on, until the loop takes it."""
-        self.controls_sent = self.controls_message()
+        self.auto: dict[str, Any] = {}
+        """The values `auto` settings resolved to in the plans drawn so far (a slider moved off
+        auto keeps the file's auto value for its range)."""
+        self.controls_sent: dict[str, Any] | None = None
         """The controls the pages were last told of (told again only when they change)."""
         self.wake = asyncio.Event()
         self.sent_at = 0.0
@@ -169,6 +172,7 @@ class View:
         )
         self._orbit_from_renderer()
         self.runs_on = type(self.renderer.backend).runs_on()
+        self.controls_sent = self.controls_message()
 
     def _orbit_from_renderer(self) -> None:
         """The orbit of the camera the renderer resolved (auto framing included)."""
@@ -222,7 +226,10 @@ class View:
 
     def controls_message(self) -> dict[str, Any]:
         """The effect controls for a page (see controls.describe)."""
-        return {"type": "controls", "controls": controls.describe(self.data, self.file_data)}
+        assert self.renderer is not None
+        self.auto.update(self.renderer.plan.scene.get("auto", {}))
+        described = controls.describe(self.data, self.file_data, self.auto)
+        return {"type": "controls", "controls": described}
 
     def broadcast(self, message: dict[str, Any]) -> None:
         """Send message to every page (in a task: the loop does not wait for slow pages)."""
