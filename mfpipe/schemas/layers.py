@@ -113,6 +113,10 @@ class Box(Strict):
     height: PositiveSize = Field(description="Extent along z, world units.")
     z: float = Field(0.0, description="Base elevation, world units.")
     color: Colour = Field((0.7, 0.7, 0.7), description="sRGB colour.")
+    fields: dict[str, float | str | None] = Field(
+        default_factory=dict,
+        description="Data fields by name, for the layer's mappings and join (null: none).",
+    )
 
 
 class BoxColumns(Strict):
@@ -127,6 +131,11 @@ class BoxColumns(Strict):
     color: list[Colour] | Colour = Field(
         (0.7, 0.7, 0.7), description="One sRGB colour per box, or one for all."
     )
+    fields: dict[str, list[float | str | None]] = Field(
+        default_factory=dict,
+        description="Data fields by name, one value per box (null: none), for the layer's "
+        "mappings and join.",
+    )
 
     @model_validator(mode="after")
     def _equal_lengths(self) -> BoxColumns:
@@ -137,25 +146,9 @@ class BoxColumns(Strict):
         }
         if isinstance(self.color, list):
             lengths["color"] = len(self.color)
+        lengths |= {f"fields.{name}": len(values) for name, values in self.fields.items()}
         if len(set(lengths.values())) > 1:
             raise ValueError(f"columns differ in length: {lengths}")
-        return self
-
-
-class BoxesLayer(Strict):
-    """Boxes given inline, as a list of records or as columns."""
-
-    type: Literal["boxes"] = "boxes"
-    boxes: Annotated[
-        Annotated[list[Box], Tag("list[Box]")] | Annotated[BoxColumns, Tag("BoxColumns")],
-        Discriminator(lambda v: "list[Box]" if isinstance(v, list) else "BoxColumns"),
-    ] = Field(description="The boxes: a list of records, or columns of equal length.")
-
-    @model_validator(mode="after")
-    def _not_empty(self) -> BoxesLayer:
-        count = len(self.boxes) if isinstance(self.boxes, list) else len(self.boxes.x)
-        if count == 0:
-            raise ValueError("a boxes layer needs at least one box")
         return self
 
 
@@ -353,6 +346,41 @@ AreaSpec = Annotated[
     Discriminator(lambda v: "Mapping" if isinstance(v, dict | AreaMapping) else "Field"),
 ]
 """A treemap's area: a field name (linear) or a mapping with a scale."""
+
+
+class BoxesLayer(Strict):
+    """Boxes given inline, as a list of records or as columns; their fields (and a joined
+    table's) may map to heights and colours, overriding the boxes' own."""
+
+    type: Literal["boxes"] = "boxes"
+    boxes: Annotated[
+        Annotated[list[Box], Tag("list[Box]")] | Annotated[BoxColumns, Tag("BoxColumns")],
+        Discriminator(lambda v: "list[Box]" if isinstance(v, list) else "BoxColumns"),
+    ] = Field(description="The boxes: a list of records, or columns of equal length.")
+    height: HeightSpec | None = Field(
+        None,
+        description="Height of every box: world units, or a mapping from a field; default: "
+        "each box's own height.",
+    )
+    color: ColorSpec | None = Field(
+        None,
+        description="Colour of every box: sRGB, or a mapping from a field; default: each box's "
+        "own colour.",
+    )
+    join: TableJoin | None = Field(
+        None, description="More box fields from a table, joined on a key (a box field)."
+    )
+
+    @model_validator(mode="after")
+    def _valid(self) -> BoxesLayer:
+        boxes = self.boxes
+        count = len(boxes) if isinstance(boxes, list) else len(boxes.x)
+        if count == 0:
+            raise ValueError("a boxes layer needs at least one box")
+        fields = any(b.fields for b in boxes) if isinstance(boxes, list) else bool(boxes.fields)
+        if self.join is not None and not fields:
+            raise ValueError("join needs a box field to join on: give the boxes fields")
+        return self
 
 
 class TreemapLayer(Strict):

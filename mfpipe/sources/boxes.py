@@ -1,10 +1,17 @@
-"""Axis-aligned boxes -> 12 triangles each, vectorised over all boxes."""
+"""Axis-aligned boxes -> 12 triangles each, vectorised over all boxes; heights and colours
+from the boxes' own values or mapped from their fields (and a joined table's)."""
 
 from __future__ import annotations
 
 import numpy as np
 
+from mfpipe.errors import about_field
 from mfpipe.schemas import BoxesLayer
+from mfpipe.sources.auto_height import resolved_height
+from mfpipe.sources.joins import join_table, read_keyed
+from mfpipe.sources.mapping import colors as mapped_colors
+from mfpipe.sources.mapping import heights
+from mfpipe.sources.tabular import Table, from_records
 from mfpipe.sources.triangles import Triangles
 from mfpipe.srgb import srgb_to_linear
 
@@ -41,8 +48,44 @@ def box_triangles(
     return Triangles(positions, face_colors, len(origin))
 
 
+def box_fields(layer: BoxesLayer) -> Table:
+    """The boxes' data fields as a table (a record without a field has it missing), with the
+    join's columns added where the layer has one."""
+    boxes = layer.boxes
+    if isinstance(boxes, list):
+        table = from_records("boxes", [b.fields for b in boxes], _box_name)
+    else:
+        table = Table("boxes", dict(boxes.fields), len(boxes.x), _box_name)
+    if layer.join is not None:
+        table = join_table(layer.join, read_keyed(layer.join), table, ("box", "boxes"))
+    return table
+
+
+def _box_name(i: int) -> str:
+    """How a message names box i (0-based)."""
+    return f"box {i + 1}"
+
+
+def _mapped(
+    layer: BoxesLayer, table: np.ndarray, colors: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """(B,) heights and (B, 3) linear colours: the layer's specs where it has them, else the
+    boxes' own (table: (B, 6) rows of x, y, z, width, depth, height; colors: (B, 3) linear)."""
+    fields = box_fields(layer)
+    height = table[:, 5]
+    if layer.height is not None:
+        with about_field("height", "field"):
+            corners = np.concatenate([table[:, :2], table[:, :2] + table[:, 3:5]])
+            height = heights(resolved_height(layer.height, corners, fields.source), fields)
+    if layer.color is not None:
+        with about_field("color", "field"):
+            colors = mapped_colors(layer.color, fields)
+    return height, colors
+
+
 def boxes_layer(layer: BoxesLayer) -> Triangles:
-    """The triangles of a `boxes` layer (records or columns)."""
+    """The triangles of a `boxes` layer (records or columns), heights and colours mapped from
+    the boxes' fields where the layer says so."""
     boxes = layer.boxes
     if isinstance(boxes, list):
         table = np.array([[b.x, b.y, b.z, b.width, b.depth, b.height] for b in boxes], np.float64)
@@ -56,4 +99,6 @@ def boxes_layer(layer: BoxesLayer) -> Triangles:
             colors = srgb_to_linear(boxes.color)
         else:
             colors = np.tile(srgb_to_linear(boxes.color), (count, 1))
+    if layer.height is not None or layer.color is not None or layer.join is not None:
+        table[:, 5], colors = _mapped(layer, table, colors)
     return box_triangles(table[:, :3], table[:, 3:], colors)
