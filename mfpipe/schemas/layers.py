@@ -313,9 +313,9 @@ TreeSource = Annotated[DirectoryTree | CsvTree | JsonTree, Field(discriminator="
 
 
 class TableJoin(Strict):
-    """Fields joined to a layer's features (polygons, points or leaves) from a table on a key;
-    keys are compared as stripped text, a key twice in the table is an error, and features
-    without a row are counted in a data note."""
+    """Fields joined to a layer's features (polygons, points, leaves or boxes) from a table on
+    a key; keys are compared as stripped text, a key twice in the table is an error, and
+    features without a row are counted in a data note."""
 
     path: InputFile = Field(
         description="Table relative to the pipeline: CSV (UTF-8, header row), TSV (.tsv, "
@@ -324,8 +324,8 @@ class TableJoin(Strict):
     column: str = Field(description="Key column of the table.")
     property: str | None = Field(
         None,
-        description="Field of the features (a property, a point column, a leaf field such as "
-        "path or name) matched against the key; default: same as column.",
+        description="Field of the features (a property, a point column, a box field, a leaf "
+        "field such as path or name) matched against the key; default: same as column.",
     )
 
 
