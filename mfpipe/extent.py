@@ -9,7 +9,7 @@ import numpy as np
 from pyproj import CRS, Transformer
 
 from mfpipe.contract import LayerExtent, PreparedScene
-from mfpipe.scale import auto_height_range, scene_scale
+from mfpipe.scale import scene_scale
 from mfpipe.schemas.layers import HeightMapping
 from mfpipe.sources import Triangles
 from mfpipe.sources.projection import LONLAT
@@ -26,21 +26,22 @@ gaps left are the sampling's, not the data's)."""
 
 
 def layer_extents(layers: Sequence[object], parts: Sequence[Triangles]) -> tuple[LayerExtent, ...]:
-    """Each layer's type, triangles, objects, world bounds and resolved auto height range
-    (computed from its footprint as the builders compute it: mfpipe.sources.auto_height)."""
+    """Each layer's type, triangles, objects, world bounds and the range its auto height
+    mapping resolved to (as its builder recorded it in the layer's legend key)."""
     extents = []
     for layer, part in zip(layers, parts, strict=True):
         flat = part.positions.reshape(-1, 3)
         bounds = np.stack([flat.min(axis=0), flat.max(axis=0)]) if len(flat) else np.zeros((2, 3))
         height = getattr(layer, "height", None)
         auto = isinstance(height, HeightMapping) and height.range == "auto"
+        recorded = next((k.height for k in part.keys if k.height is not None), None)
         extents.append(
             LayerExtent(
                 type=str(getattr(layer, "type", type(layer).__name__)),
                 triangles=len(part.positions),
                 objects=part.objects,
                 bounds=bounds,
-                height_range=auto_height_range(scene_scale(bounds[:, :2])) if auto else None,
+                height_range=recorded.range if auto and recorded is not None else None,
             )
         )
     return tuple(extents)
