@@ -54,8 +54,7 @@ def _points(source: PointSource) -> tuple[np.ndarray, Table]:
         raise SceneError(
             f"{table.source}: {table.row_name(int(gaps[0]))} has no x or y coordinate", ("points",)
         )
-    names = (source.x, source.y) if isinstance(source, CsvPoints) else ("x", "y")
-    for k, name in enumerate(names):
+    for k, name in enumerate(_coordinate_names(source)):
         huge = np.flatnonzero(np.abs(xy[:, k]) > MAX_COORDINATE)
         if len(huge):
             raise SceneError(
@@ -77,6 +76,11 @@ def _points(source: PointSource) -> tuple[np.ndarray, Table]:
     return xy, table
 
 
+def _coordinate_names(source: PointSource) -> tuple[str, str]:
+    """The names of the points' x and y columns, as messages call them."""
+    return (source.x, source.y) if isinstance(source, CsvPoints) else ("x", "y")
+
+
 def _points_crs(source: PointSource) -> CRS | None:
     """The CRS of the points: their crs, lon/lat for lon/lat-named columns, else None."""
     if source.crs is not None:
@@ -92,7 +96,7 @@ def _points_crs(source: PointSource) -> CRS | None:
 
 def _check_degrees(xy: np.ndarray, table: Table, source: PointSource) -> None:
     """Require longitudes in [-180, 180] and latitudes in [-90, 90]."""
-    names = (source.x, source.y) if isinstance(source, CsvPoints) else ("x", "y")
+    names = _coordinate_names(source)
     for k, bound in enumerate((180.0, 90.0)):
         beyond = np.flatnonzero(np.abs(xy[:, k]) > bound)
         if len(beyond):
