@@ -68,39 +68,25 @@ def test_example_scene_builds_from_the_committed_data(name: str) -> None:
     assert scene.objects == OBJECTS.get(name, scene.objects) > 0
 
 
-def test_apartments_script_reproduces_the_committed_csv(tmp_path: Path) -> None:
+@pytest.mark.parametrize(
+    ("script", "committed"),
+    [
+        ("make_apartments.py", "apartments.csv"),
+        ("make_airport_reach.py", "airports-pacific-reach.geojson"),
+        ("make_us_boundary.py", "us-boundary.geojson"),
+    ],
+)
+def test_data_script_reproduces_the_committed_file(
+    script: str, committed: str, tmp_path: Path
+) -> None:
+    """Each script in examples/data writes its committed file again, byte for byte."""
     import importlib.util
 
-    spec = importlib.util.spec_from_file_location("make", EXAMPLES / "data" / "make_apartments.py")
+    spec = importlib.util.spec_from_file_location("make", EXAMPLES / "data" / script)
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
-    module.main(tmp_path / "apartments.csv")
-    committed = (EXAMPLES / "data" / "apartments.csv").read_bytes()
-    assert (tmp_path / "apartments.csv").read_bytes() == committed
-
-
-def test_airport_reach_script_reproduces_the_committed_boundary(tmp_path: Path) -> None:
-    import importlib.util
-
-    script = EXAMPLES / "data" / "make_airport_reach.py"
-    spec = importlib.util.spec_from_file_location("reach", script)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    module.main(path=tmp_path / "reach.geojson")
-    committed = (EXAMPLES / "data" / "airports-pacific-reach.geojson").read_bytes()
-    assert (tmp_path / "reach.geojson").read_bytes() == committed
-
-
-def test_us_boundary_script_reproduces_the_committed_boundary(tmp_path: Path) -> None:
-    import importlib.util
-
-    script = EXAMPLES / "data" / "make_us_boundary.py"
-    spec = importlib.util.spec_from_file_location("us_boundary", script)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    module.main(path=tmp_path / "us.geojson")
-    committed = (EXAMPLES / "data" / "us-boundary.geojson").read_bytes()
-    assert (tmp_path / "us.geojson").read_bytes() == committed
+    module.main(path=tmp_path / committed)
+    assert (tmp_path / committed).read_bytes() == (EXAMPLES / "data" / committed).read_bytes()
 
 
 @pytest.mark.parametrize(
