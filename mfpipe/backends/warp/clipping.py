@@ -55,6 +55,17 @@ def world_position(v: Vertex) -> wp.vec3:
     return wp.vec3(v[4], v[5], v[6])
 
 
+@wp.func_native("""
+    uint32_t bits;
+    memcpy(&bits, &x, sizeof(bits));
+    return (bits & 0x7f800000u) != 0x7f800000u;
+""")
+def finite(x: wp.float32) -> wp.bool:
+    """Whether x is neither infinite nor NaN: wp.isfinite's answer, tested inline (on the CPU
+    wp.isfinite is a call into warp's library, a few percent of a whole frame)."""
+    ...
+
+
 @wp.func
 def clip_polygon(poly: Polygon, clipmask: int) -> tuple[Polygon, int]:
     """Sutherland-Hodgman against the planes whose bits are set; (polygon, vertex count).
@@ -67,13 +78,13 @@ def clip_polygon(poly: Polygon, clipmask: int) -> tuple[Polygon, int]:
         if (clipmask & (1 << k)) != 0 and n >= 3:
             prev = poly[0]
             d_prev = plane_distance(clip_position(prev), k)
-            if not wp.isfinite(d_prev):
+            if not finite(d_prev):
                 return poly, 0
             count = wp.int32(0)
             for i in range(1, n + 1):
                 cur = poly[i % n]
                 d = plane_distance(clip_position(cur), k)
-                if not wp.isfinite(d):
+                if not finite(d):
                     return poly, 0
                 crossing = d >= 0.0
                 if count + 2 > MAX_POLYGON:

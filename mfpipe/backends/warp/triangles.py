@@ -33,6 +33,7 @@ from mfpipe.backends.warp.clipping import (
     Vertex,
     clip_polygon,
     clip_position,
+    finite,
     outcode,
     world_position,
 )
@@ -142,10 +143,16 @@ def snap(v: float) -> int:
 
 
 @wp.func
+def finite4(v: wp.vec4) -> bool:
+    """Whether every component of v is finite (see clipping.finite)."""
+    return finite(v[0]) and finite(v[1]) and finite(v[2]) and finite(v[3])
+
+
+@wp.func
 def snapped(a: wp.vec4, b: wp.vec4, c: wp.vec4) -> tuple[wp.vec3i, wp.vec3i, bool]:
     """Fixed-point window x and y of three vertices, and whether all are finite (if not, x
     and y are zero)."""
-    if not (wp.isfinite(a) and wp.isfinite(b) and wp.isfinite(c)):
+    if not (finite4(a) and finite4(b) and finite4(c)):
         return wp.vec3i(0), wp.vec3i(0), False
     return (wp.vec3i(snap(a[0]), snap(b[0]), snap(c[0])),
             wp.vec3i(snap(a[1]), snap(b[1]), snap(c[1])), True)
