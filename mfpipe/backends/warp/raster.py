@@ -294,14 +294,13 @@ class Rasterizer:
             if counts.max() <= self.capacity:
                 break
             self._allocate(2 * int(counts.max()))
-        if self.depth_only:
-            self.depths.fill_(CLEAR_BITS)
-        else:
-            self.keys.fill_(CLEAR_KEY_VALUE)
+        target, clear = ((self.depths, CLEAR_BITS) if self.depth_only
+                         else (self.keys, CLEAR_KEY_VALUE))
         targets = [self.keys, self.depths, int(self.depth_only)]
         pieces = [(k * self.capacity, int(n)) for k, n in enumerate(counts) if n > 0]
         if launcher.cpu:
             def band(start: int, stop: int) -> None:
+                target[start * width:stop * width].fill_(clear)  # each thread clears its rows
                 for slot0, count in pieces:
                     wp.launch(rasterize_band, dim=1, inputs=[
                         self.tris, slot0, count, width, start, stop, *targets],
@@ -309,6 +308,7 @@ class Rasterizer:
 
             launcher.run(band, height, per_worker=BANDS_PER_WORKER)
         else:
+            target.fill_(clear)
             bands = (height + GPU_BAND - 1) // GPU_BAND
             for slot0, count in pieces:
                 wp.launch(rasterize, dim=(count, bands), inputs=[
