@@ -33,13 +33,11 @@ def _warp() -> None:
 
 def render(threads: int, bands: int, monkeypatch: pytest.MonkeyPatch) -> dict[str, bytes]:
     """The default city with every effect on `threads` launch threads, `bands` row bands per
-    thread in the rasterizer and in the per-pixel passes: the bytes of each readable buffer
-    after FRAMES frames."""
+    thread in the rasterizer: the bytes of each readable buffer after FRAMES frames."""
     from mfpipe.backends.warp import context, raster
 
     monkeypatch.setattr(os, "sched_getaffinity", lambda pid: set(range(threads)), raising=False)
     monkeypatch.setattr(raster, "BANDS_PER_WORKER", bands)
-    monkeypatch.setattr(context, "PIXEL_BANDS_PER_WORKER", bands)
     pipeline = mfpipe.load(ROOT / "mfpipe" / "default.yaml")
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")

@@ -32,9 +32,6 @@ MAX_SIZE = 16384
 """Largest target side: window coordinates in 1/256 pixel must fit int32 with room to spare."""
 MAX_WORKERS = 16
 """CPU threads one backend launches kernels from, at most."""
-PIXEL_BANDS_PER_WORKER = 4
-"""Row bands per CPU thread of a per-pixel pass: rows differ in cost (sky, near buildings), and
-with a few bands each the pool hands the next band to whichever thread is free."""
 COMPILE_NOTE_AFTER = 1.0
 """Seconds of kernel loading after which a note says that warp is compiling (once per cache)."""
 STARTUP: dict[str, float] = {}
@@ -200,16 +197,15 @@ class Launcher:
             future.result()
 
     def pixels(self, kernel: object, height: int, width: int, inputs: list) -> None:
-        """Launch a per-pixel kernel over height * width flat indices (row bands in parallel,
-        PIXEL_BANDS_PER_WORKER per thread), with the first index of the band as its last
-        input."""
+        """Launch a per-pixel kernel over height * width flat indices (row bands in parallel),
+        with the first index of the band as its last input."""
         wp = warp()
 
         def launch(start: int, stop: int) -> None:
             wp.launch(kernel, dim=(stop - start) * width, inputs=[*inputs, start * width],
                       device=self.device)
 
-        self.run(launch, height, PIXEL_BANDS_PER_WORKER)
+        self.run(launch, height)
 
     def close(self) -> None:
         """Stop the thread pool; safe to call twice."""
