@@ -3,6 +3,9 @@
 * ``test_raw_geometry``: llvmpipe drawing a benchmark city's triangles with the plainest
   shaders (transform only; one constant colour into rgba8, or 16 bytes into rgba32f like the
   G-buffer) and a depth test: the geometry pass cannot be cheaper on this rasterizer.
+* ``test_raw_shadow_map``: the same triangles drawn depth-only, transform only, into the
+  shadow pass's depth map (the benchmarks' 1024 x 1024) from the first frame's light: the
+  shadow pass's floor.
 * ``test_memory_stream``: numpy copying one 16-byte-per-pixel image (read + write): the time
   per byte streamed, from which a full-screen pass's floor is its bytes read and written.
 
@@ -19,6 +22,7 @@ import pytest
 
 from benchmarks.scenarios import pipeline
 from mfpipe.backends.moderngl.context import mat4
+from mfpipe.contract import Plan, PreparedScene
 from mfpipe.loader import load
 from mfpipe.plan import make_plan
 from mfpipe.prepare import prepare_scene
@@ -37,39 +41,90 @@ void main() { colour = vec4(1.0, gl_FragCoord.z, 0.0, float(gl_PrimitiveID)); }
 """
 
 
+def prepared_case(scene: str, effects: str, size: str) -> tuple[PreparedScene, Plan]:
+    """The benchmark case's prepared scene and one-frame plan."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # 'nothing varies' for one frame of no effects
+        piped = load(pipeline(scene, effects, size, 1))
+        prepared = prepare_scene(piped.scene)
+        return prepared, make_plan(piped, prepared)
+
+
+def triangles(ctx: moderngl.Context, program: moderngl.Program,
+              prepared: PreparedScene) -> moderngl.VertexArray:
+    """The scene's triangles as the non-indexed vertex buffer the backend draws."""
+    corners = np.ascontiguousarray(prepared.positions.reshape(-1, 3), np.float32)
+    return ctx.vertex_array(program, [(ctx.buffer(corners.tobytes()), "3f", "in_position")])
+
+
+def time_draws(benchmark, ctx: moderngl.Context, framebuffer: moderngl.Framebuffer,
+               vao: moderngl.VertexArray) -> None:
+    """Benchmark one clear (colour and depth 0) and draw (culled, depth GREATER), glFinish."""
+
+    def draw() -> None:
+        framebuffer.use()
+        framebuffer.clear(0.0, 0.0, 0.0, 0.0, depth=0.0)
+        ctx.enable_only(moderngl.DEPTH_TEST | moderngl.CULL_FACE)
+        ctx.depth_func = ">"
+        vao.render(moderngl.TRIANGLES)
+        ctx.finish()
+
+    benchmark.pedantic(draw, rounds=10, warmup_rounds=2)
+
+
 @pytest.mark.parametrize("target", ["rgba8", "rgba32f"])
 def test_raw_geometry(benchmark, scene: str, size: str, target: str) -> None:
     """One clear and draw of the scene's triangles (back faces culled, depth GREATER), glFinish."""
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        piped = load(pipeline(scene, "none", size, 1))
-        prepared = prepare_scene(piped.scene)
-        plan = make_plan(piped, prepared)
+    prepared, plan = prepared_case(scene, "none", size)
     ctx = moderngl.create_context(standalone=True, backend="egl", require=330)
     try:
         program = ctx.program(vertex_shader=VERTEX, fragment_shader=FRAGMENT)
         program["view"].write(mat4(plan.camera.view))
         program["proj"].write(mat4(plan.camera.proj))
-        corners = np.ascontiguousarray(prepared.positions.reshape(-1, 3), np.float32)
-        vao = ctx.vertex_array(program, [(ctx.buffer(corners.tobytes()), "3f", "in_position")])
+        vao = triangles(ctx, program, prepared)
         dtype = "f1" if target == "rgba8" else "f4"
         colour = ctx.renderbuffer(plan.size, 4, dtype=dtype)
         framebuffer = ctx.framebuffer([colour], ctx.depth_renderbuffer(plan.size))
 
-        def draw() -> None:
-            framebuffer.use()
-            framebuffer.clear(0.0, 0.0, 0.0, 0.0, depth=0.0)
-            ctx.enable_only(moderngl.DEPTH_TEST | moderngl.CULL_FACE)
-            ctx.depth_func = ">"
-            vao.render(moderngl.TRIANGLES)
-            ctx.finish()
-
-        benchmark.pedantic(draw, rounds=10, warmup_rounds=2)
+        time_draws(benchmark, ctx, framebuffer, vao)
         benchmark.extra_info["triangles"] = prepared.triangle_count
         covered = np.frombuffer(
             framebuffer.read(components=4), np.uint8 if dtype == "f1" else np.float32
         )
         assert covered.any()  # something was drawn
+    finally:
+        ctx.release()
+
+
+SHADOW_VERTEX = """
+#version 330 core
+uniform mat4 light_view_proj;
+in vec3 in_position;
+void main() { gl_Position = light_view_proj * vec4(in_position, 1.0); }
+"""
+SHADOW_FRAGMENT = """
+#version 330 core
+void main() {}
+"""
+
+
+def test_raw_shadow_map(benchmark, scene: str, size: str) -> None:
+    """One clear and depth-only draw of the scene's triangles into the benchmarks' shadow map
+    (culled, GREATER), glFinish."""
+    prepared, plan = prepared_case(scene, "soft_shadows", size)
+    ctx = moderngl.create_context(standalone=True, backend="egl", require=330)
+    try:
+        program = ctx.program(vertex_shader=SHADOW_VERTEX, fragment_shader=SHADOW_FRAGMENT)
+        program["light_view_proj"].write(mat4(plan.samples.frame(0).light_view_proj))
+        vao = triangles(ctx, program, prepared)
+        side = plan.shadow_map_size
+        depth = ctx.depth_texture((side, side))
+        framebuffer = ctx.framebuffer([], depth)
+
+        time_draws(benchmark, ctx, framebuffer, vao)
+        benchmark.extra_info["triangles"] = prepared.triangle_count
+        benchmark.extra_info["map_size"] = side
+        assert np.frombuffer(depth.read(), np.float32).any()  # something was drawn
     finally:
         ctx.release()
 
