@@ -12,6 +12,9 @@ import sys
 from collections import defaultdict
 from pathlib import Path
 
+SCENE_ORDER = {"small": 0, "medium": 1, "large": 2}
+"""Rows in the paper's order of scene sizes."""
+
 
 def _cases(data: dict) -> dict[tuple, float]:
     """(measure, scene, size, effects, backend) -> median seconds."""
@@ -41,12 +44,10 @@ def markdown(data: dict) -> str:
     rows = defaultdict(dict)
     for (measure, scene, size, effects, backend), seconds in cases.items():
         rows[(measure, scene, size, effects)][backend] = seconds
-    order = {"small": 0, "medium": 1, "large": 2}
     lines = []
     for measure in ("IF", "MF32", "setup"):
-        keys = sorted(
-            (k for k in rows if k[0] == measure), key=lambda k: (order.get(k[1], 9), k[2], k[3])
-        )
+        keys = sorted((k for k in rows if k[0] == measure),
+                      key=lambda k: (SCENE_ORDER.get(k[1], 9), k[2], k[3]))
         if not keys:
             continue
         head = " | ".join(f"{b} ms" for b in backends)
@@ -78,10 +79,39 @@ def markdown(data: dict) -> str:
                     + " |"
                 )
             lines.append(line)
+    lines += targets(rows, backends)
     lines += profiles(data)
     machine = data.get("machine_info", {})
     cpu = machine.get("cpu", {}).get("brand_raw", machine.get("processor", "?"))
     return f"Machine: {cpu}, {machine.get('system', '')} (CPU only)\n" + "\n".join(lines) + "\n"
+
+
+TARGETS = {"all_over_none": 1.5, "mf32_over_32_if": 1.1, "ssao_over_none": 0.6}
+"""The performance goal's bounds on the ratios (issue 15), shown beside them."""
+
+
+def targets(rows: dict, backends: list[str]) -> list[str]:
+    """Per scene, size and backend, the ratios the performance goal bounds: IF all / none,
+    MF32 / (32 IF) of all effects, and the SSAO-only IF (geometry static after frame 0) / the
+    plain IF; '-' where the run lacks a case."""
+    cases = sorted({k[1:3] for k in rows}, key=lambda k: (SCENE_ORDER.get(k[0], 9), k[1]))
+    lines = [
+        "\n### Ratios the performance goal bounds\n",
+        f"| scene | size | backend | IF all / none (≤ {TARGETS['all_over_none']}) | MF32 / 32 IF, "
+        f"all (≤ {TARGETS['mf32_over_32_if']}) | IF ssao / none (≤ {TARGETS['ssao_over_none']}) |",
+        "|---|---|---|---|---|---|",
+    ]
+    for scene, size in cases:
+        for b in backends:
+            if_all, if_none, if_ssao, mf_all = (
+                rows.get((measure, scene, size, effects), {}).get(b)
+                for measure, effects in (("IF", "all"), ("IF", "none"), ("IF", "ssao"),
+                                         ("MF32", "all")))
+            lines.append(
+                f"| {scene} | {size} | {b} | {_ratio(if_all, if_none)} | "
+                f"{_ratio(mf_all, None if if_all is None else 32 * if_all)} | "
+                f"{_ratio(if_ssao, if_none)} |")
+    return lines
 
 
 def profiles(data: dict) -> list[str]:
