@@ -18,7 +18,6 @@ import argparse
 import hashlib
 import itertools
 import json
-import math
 import statistics
 import time
 import warnings
@@ -67,15 +66,13 @@ def measure(spec: str, scene: str, effects: str, size: str) -> tuple[dict, np.nd
     return record, image
 
 
-def agreement(a: np.ndarray, b: np.ndarray) -> dict:
-    """How two MF32 images differ: bit-identical, largest and mean difference, PSNR, and the
-    share of pixels off by more than one 8-bit step."""
-    from mfpipe.metrics import max_abs, mean_abs, psnr, share_over
+def agreement(a: str, b: str, x: np.ndarray, y: np.ndarray) -> dict:
+    """How two MF32 images differ: bit-identical, and mfpipe compare's metrics (largest and
+    mean difference, RMSE, PSNR, share of pixels off by more than one 8-bit step)."""
+    from mfpipe.compare import pair_metrics
 
-    db = psnr(a, b)
-    return {"identical": bool(np.array_equal(a, b)), "max_abs": max_abs(a, b),
-            "mean_abs": mean_abs(a, b), "psnr_db": db if math.isfinite(db) else "inf",
-            "share_over_1_255": share_over(a, b, 1 / 255)}
+    return {"identical": bool(np.array_equal(x, y)),
+            **pair_metrics(a, b, FRAMES, x, y, 1 / 255).as_dict()}
 
 
 def main() -> None:
@@ -103,7 +100,7 @@ def main() -> None:
     if args.reference:
         for path in sorted(Path(args.reference).glob("*.npz")):
             images[f"reference {path.stem}"] = np.load(path)["image"]
-    pairs = {f"{a} / {b}": agreement(images[a], images[b])
+    pairs = {f"{a} / {b}": agreement(a, b, images[a], images[b])
              for a, b in itertools.combinations(images, 2)}
     result = {"case": {"scene": args.scene, "effects": args.effects, "size": args.size,
                        "frames": FRAMES, "rounds": ROUNDS},

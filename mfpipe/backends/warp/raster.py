@@ -67,7 +67,6 @@ def triangle_bytes(scene: PreparedScene) -> int:
     return int(scene.triangle_count * ROOM) * TRIANGLE_BYTES
 
 
-
 @wp.func
 def fill_rows(
     t: ScreenTriangle,
