@@ -20,7 +20,7 @@ from pathlib import Path
 
 from mfpipe.accuracy.budget import BudgetAnswer, budget_answers
 from mfpipe.accuracy.jobs import COLUMNS, MODES, REFERENCE_FACTOR, Job, plan_jobs
-from mfpipe.accuracy.options import StudyError, check_scheduler, study_modes, study_sweeps
+from mfpipe.accuracy.options import StudyError, study_modes, study_sweeps
 from mfpipe.accuracy.pareto import parse_seconds
 from mfpipe.accuracy.regions import THRESHOLD
 from mfpipe.accuracy.report import TARGET_PSNR, Report, write_report
@@ -42,6 +42,7 @@ from mfpipe.accuracy.variants import (
     stacks,
     variants,
 )
+from mfpipe.cluster import check_scheduler
 from mfpipe.loader import load
 from mfpipe.scheduler import with_overrides
 from mfpipe.stop_signals import StopRequests

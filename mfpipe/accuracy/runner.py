@@ -13,15 +13,14 @@ from __future__ import annotations
 
 import contextlib
 import json
-import logging
 import signal
 import time
 from collections.abc import Callable, Generator
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from mfpipe import cluster
 from mfpipe.accuracy.jobs import Job, JobResult, Reference, make_reference, run_job
-from mfpipe.accuracy.options import check_scheduler
 from mfpipe.accuracy.report import Report
 from mfpipe.imageio import atomic_path
 from mfpipe.stop_signals import Interrupted as StoppedAtOnce
@@ -135,23 +134,11 @@ def _serial(jobs: list[Job], use_cache: bool) -> Generator[tuple[Job, JobResult]
 def _distributed(
     jobs: list[Job], use_cache: bool, workers: int, scheduler: str | None
 ) -> Generator[tuple[Job, JobResult], None, None]:
-    """Run the jobs on Dask (a LocalCluster of `workers` one-thread processes, or the scheduler
-    at an address); yield each job with its rows as it finishes."""
-    from dask.distributed import Client, LocalCluster, as_completed
+    """Run the jobs on Dask (the scheduler named, mfpipe.cluster, else a LocalCluster of
+    `workers` one-thread processes); yield each job with its rows as it finishes."""
+    from dask.distributed import as_completed
 
-    cluster = None
-    if scheduler is not None:
-        check_scheduler(scheduler)
-    else:
-        cluster = LocalCluster(
-            n_workers=workers,
-            threads_per_worker=1,
-            processes=True,
-            dashboard_address=":0",  # a free port: never "8787 is already in use"
-            silence_logs=logging.CRITICAL,  # a worker's heartbeat as the cluster closes
-        )
-    client = Client(scheduler or cluster)
-    try:
+    with cluster.client(scheduler or f"local:{workers}") as client:
         refs = {}
         for job in jobs:
             for ref in (*job.references, *job.region, *job.best):
@@ -173,10 +160,6 @@ def _distributed(
         }
         for future in as_completed(futures):
             yield futures[future], future.result()
-    finally:
-        client.close()
-        if cluster is not None:
-            cluster.close()
 
 
 def _gathered(jobs: list[Job], done: dict[str, JobResult], outcome: Outcome) -> Outcome:

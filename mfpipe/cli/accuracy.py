@@ -21,14 +21,15 @@ def cmd_accuracy(args: argparse.Namespace) -> int:
     OUT/jobs/).
     """
     from mfpipe import accuracy as study
+    from mfpipe import cluster
 
     size = study.FULL if args.full else study.DEFAULT
     pipeline = values.pipeline(args.pipeline)
     try:
         sweeps, modes = study.study_sweeps(args.sweeps), study.study_modes(args.modes)
         if args.scheduler:
-            study.check_scheduler(args.scheduler)
-    except study.StudyError as exc:
+            cluster.checked(args.scheduler)
+    except (study.StudyError, cluster.SchedulerError) as exc:
         print(f"mfpipe accuracy: {exc}", file=sys.stderr)
         return 2
     backends = args.backends or pipeline.backends
@@ -106,5 +107,5 @@ def register(add: AddCommand) -> None:
     p.add_argument("--out", help="folder for rows.csv, report.json, plots and jobs/ (resume)")
     p.add_argument("--serial", action="store_true", help="run the jobs in this process")
     p.add_argument("--workers", type=values.frames, default=2, help="local Dask worker processes")
-    p.add_argument("--scheduler", metavar="ADDRESS", help="a Dask scheduler, e.g. tcp://h:8786")
+    p.add_argument("--scheduler", metavar="local[:N]|ADDRESS", help=values.SCHEDULER_HELP)
     p.add_argument("-q", "--quiet", action="store_true", help="no progress lines")

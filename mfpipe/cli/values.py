@@ -10,6 +10,13 @@ if TYPE_CHECKING:
     from mfpipe_schemas import Pipeline
 
 
+SCHEDULER_HELP = (
+    "a Dask scheduler: local (2 worker processes here), local:N, or an address such as "
+    "tcp://host:8786"
+)
+"""The help of every --scheduler (mfpipe.cluster names schedulers)."""
+
+
 def size(text: str) -> tuple[int, int]:
     """'1280x720' -> (1280, 720), each side in 1..MAX_SIZE."""
     from mfpipe_schemas.pipeline import MAX_SIZE
