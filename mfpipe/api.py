@@ -19,7 +19,8 @@ from mfpipe.caller_warnings import Attributed
 from mfpipe.contract import Plan
 from mfpipe.convergence import StopRule
 from mfpipe.imageio import encode, write_image
-from mfpipe.scheduler import CheckAgreement, Renderer, run_metadata
+from mfpipe.loader import load
+from mfpipe.scheduler import CheckAgreement, Renderer, run_metadata, with_overrides
 from mfpipe.sources.keys import LayerKeys
 from mfpipe_schemas import Pipeline
 
@@ -58,6 +59,9 @@ class Result:
     """With frames: auto, the target and the error estimate at each check."""
     keys: tuple[LayerKeys, ...] = ()
     """The legend keys of the scene's mapped layers (mfpipe.legend draws and describes them)."""
+    peak: float | None = None
+    """With a scheduler: the largest |value| of any intermediate frame, which scales how far
+    the serial render may be from this image (mfpipe.blocks.bound)."""
 
     @property
     def frames(self) -> int:
@@ -120,6 +124,7 @@ def render(
     size: Size | None = None,
     profile: bool = False,
     check_agreement: CheckAgreement = None,
+    scheduler: str | None = None,
 ) -> Result:
     """Render a pipeline's full multi-frame and return it as a Result.
 
@@ -130,6 +135,9 @@ def render(
     frames: the frame count n, or "auto" (stop by the error estimate). size: (w, h) or
     "WxH". profile: time every pass (Result.pass_times). check_agreement (see
     scheduler.CheckAgreement): render the same frames on a second backend and compare.
+    scheduler: "local", "local:N" or a Dask scheduler's address (mfpipe.cluster): the frames
+    are rendered in blocks on its workers and merged in order (mfpipe.cluster_render), equal
+    to the serial image within mfpipe.blocks.bound (Result.peak); needs a frame count.
 
     The Result has image ((H, W, 4) float32 linear RGBA), plan, backend, frames,
     frame_times, pass_times, setup_times, agreement, stop_rule and keys (the legend).
@@ -137,6 +145,12 @@ def render(
     >>> result = mfpipe.render(size="320x180", frames=4)  # doctest: +SKIP
     >>> result.save("city.png")  # doctest: +SKIP
     """
+    if scheduler is not None:
+        from mfpipe.blocks import serial_only
+
+        serial_only([], check_agreement, profile)
+        with Attributed():
+            return _on_cluster(_pipeline(pipeline), backend, frames, size, scheduler)
     with (
         Attributed(),
         Renderer(_pipeline(pipeline), backend, frames, size, profile, check_agreement) as renderer,
@@ -153,6 +167,28 @@ def render(
             stop_rule=renderer.stop_rule,
             keys=renderer.scene.keys,
         )
+
+
+def _on_cluster(
+    pipeline: PipelineLike,
+    backend: str | list[str] | None,
+    frames: int | str | None,
+    size: Size | None,
+    scheduler: str,
+) -> Result:
+    """render() with a scheduler: the blocks' merged image as a Result."""
+    from mfpipe.cluster_render import render_on_cluster
+
+    run = render_on_cluster(with_overrides(load(pipeline), frames, size), scheduler, backend)
+    return Result(
+        image=run.merged.image(),
+        plan=run.plan,
+        backend=run.merged.backend,
+        frame_times=list(run.merged.seconds),
+        setup_times=run.setup_times,
+        keys=run.scene.keys,
+        peak=run.merged.peak,
+    )
 
 
 def _pipeline(pipeline: PipelineLike | None) -> PipelineLike:

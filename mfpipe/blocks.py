@@ -65,6 +65,24 @@ def refuse(pipeline: Pipeline) -> None:
         )
 
 
+def serial_only(stages: list[int], check_agreement: object, profile: bool) -> None:
+    """Refuse, in one line, the options a render in blocks on workers cannot honour."""
+    asked = [
+        name
+        for name, given in (
+            ("save_frames", stages),
+            ("check_agreement", check_agreement),
+            ("profile", profile),
+        )
+        if given
+    ]
+    if asked:
+        raise BlockError(
+            f"--scheduler renders blocks of frames on workers; {', '.join(asked)} needs the "
+            "serial render (leave out the scheduler)"
+        )
+
+
 @dataclass
 class Partial:
     """One block's result: the sum of its frames and what the merge and its bound need."""

@@ -17,6 +17,7 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 from mfpipe.errors import MfpipeError
+from mfpipe.extras import needs
 
 if TYPE_CHECKING:
     from distributed import Client
@@ -101,7 +102,8 @@ def checked(text: str | Scheduler) -> Scheduler:
 @contextmanager
 def client(scheduler: str | Scheduler) -> Iterator[Client]:
     """A Dask client of the named scheduler (a LocalCluster started and closed here)."""
-    from dask.distributed import Client, LocalCluster
+    with needs("study", "a Dask scheduler"):
+        from dask.distributed import Client, LocalCluster
 
     spec = parse_scheduler(scheduler)
     if spec.address is not None:

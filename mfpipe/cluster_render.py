@@ -49,13 +49,17 @@ def render_on_cluster(
     backend: str | list[str] | None = None,
     stop: StopRequests | None = None,
     progress: OnFrames | None = None,
+    planned: Callable[[Plan], None] | None = None,
 ) -> BlockRun:
-    """Render the pipeline's multi-frame (overrides applied) on the named scheduler."""
+    """Render the pipeline's multi-frame (overrides applied) on the named scheduler; planned is
+    called with the plan before the blocks are sent."""
     blocks.refuse(pipeline)
     started = time.perf_counter()
     scene = prepare_scene(pipeline.scene)
     plan = make_plan(pipeline, scene)
     run = BlockRun(blocks.Merged(), plan, scene, {"prepare": time.perf_counter() - started})
+    if planned is not None:
+        planned(plan)
     spec = backend or pipeline.backends
     from dask.base import tokenize
 

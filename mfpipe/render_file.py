@@ -22,6 +22,8 @@ import numpy as np
 
 from mfpipe import legend, legend_panel, plugins
 from mfpipe.agreement import AgreementReport
+from mfpipe.blocks import serial_only
+from mfpipe.contract import Plan
 from mfpipe.convergence import StopRule
 from mfpipe.imageio import check_output, write_image
 from mfpipe.profile import table as profile_table
@@ -121,17 +123,23 @@ def render_to_file(
     stop: StopRequests | None = None,
     started: Callable[[Started], None] | None = None,
     progress: OnFrame | None = None,
+    scheduler: str | None = None,
 ) -> Written:
     """Render and write the multi-frame (and the stages of save_frames, and their strip when
     more than one); OutputError before the backend starts for a path that cannot be written.
     stop: the caller's stop signals (see the module's docstring); started and progress are
-    called when the accumulation starts and after each frame."""
+    called when the accumulation starts and after each frame (with a scheduler: each block).
+    scheduler (mfpipe.cluster): render the frames in blocks on Dask (mfpipe.cluster_render)."""
     pipeline = with_overrides(pipeline, frames, size)
     output = Path(output) if output else pipeline.output.path
     requested = sorted(set(save_frames or []))
+    if scheduler is not None:
+        serial_only(requested, check_agreement, profile)
     for path in _outputs(pipeline, output, requested):
         check_output(path)
     stop = stop if stop is not None else StopRequests()  # never entered: no signal arrives
+    if scheduler is not None:
+        return _on_cluster(pipeline, output, backend, scheduler, stop, started, progress)
     with Renderer(pipeline, backend, profile=profile, check_agreement=check_agreement) as renderer:
         n = renderer.frames
         stages = [f for f in requested if f <= n]
@@ -149,6 +157,52 @@ def render_to_file(
         }
         saved = _accumulate(renderer, output, stages, meta, stop, progress)
         return _finish(renderer, output, meta, saved, stages, stop.signum)
+
+
+def _on_cluster(
+    pipeline: Pipeline,
+    output: Path,
+    backend: str | list[str] | None,
+    scheduler: str,
+    stop: StopRequests,
+    started: Callable[[Started], None] | None,
+    progress: OnFrame | None,
+) -> Written:
+    """Render in blocks on the scheduler (mfpipe.cluster_render) and write the frames merged."""
+    from mfpipe.cluster_render import render_on_cluster
+
+    spec = backend or pipeline.backends
+    label = f"{spec if isinstance(spec, str) else ','.join(spec)} on {scheduler}"
+
+    def planned(plan: Plan) -> None:
+        if started is not None:
+            started(Started(label, plan.size, plan.frames, [], []))
+
+    stop.deferred = True
+    run = render_on_cluster(pipeline, scheduler, backend, stop, progress, planned)
+    done = run.merged.frames
+    meta = {
+        "backend": run.merged.backend,
+        "frames_planned": run.plan.frames,
+        "pipeline": pipeline_hash(pipeline),
+        "legend": legend.metadata(run.scene.keys),
+    }
+    if done:
+        image = _with_legend(run.merged.image(), pipeline, run.scene.keys, output)
+        extra = {} if run.complete else {"interrupted": "yes"}
+        write_image(output, image, {**meta, "frames": done, **extra})
+    return Written(
+        output=output,
+        backend=f"{run.merged.backend} ({scheduler})",
+        frames=done,
+        planned=run.plan.frames,
+        frame_times=list(run.merged.seconds),
+        complete=run.complete,
+        signal=run.signal,
+        stop_rule=None,
+        agreement=None,
+        profile=None,
+    )
 
 
 def _outputs(pipeline: Pipeline, output: Path, requested: list[int]) -> list[Path]:
@@ -172,12 +226,10 @@ def _skipped(renderer: Renderer) -> list[str]:
     return skipped
 
 
-def _with_legend(renderer: Renderer, output: Path) -> np.ndarray:
+def _with_legend(image: np.ndarray, pipeline: Pipeline, keys: tuple, output: Path) -> np.ndarray:
     """The multi-frame to write: with the legend beside it (output.legend right or bottom), or
     as it is, the legend then written to NAME.legend.png (file) or nowhere (none)."""
-    image = renderer.image()
-    where = renderer.pipeline.output.legend
-    keys = renderer.scene.keys
+    where = pipeline.output.legend
     if where in ("right", "bottom"):
         return legend_panel.composite(image, keys, where)
     if where == "file":
@@ -226,7 +278,7 @@ def _finish(
     if done:
         extra = {"interrupted": "yes"} if not renderer.done else {}
         run = run_metadata(renderer.stop_rule, renderer.agreement)
-        image = _with_legend(renderer, output)
+        image = _with_legend(renderer.image(), renderer.pipeline, renderer.scene.keys, output)
         write_image(output, image, {**meta, **run, "frames": done, **extra})
     if renderer.done and len(saved) > 1:
         write_image(

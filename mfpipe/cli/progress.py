@@ -1,5 +1,6 @@
 """`mfpipe render`'s progress: a tqdm bar on a terminal; elsewhere (logs, pipes) a line per
-PROGRESS_EVERY seconds."""
+PROGRESS_EVERY seconds with frame j/n, the time per frame and the ETA (from the wall time so
+far, so it holds for a serial render and for blocks on a cluster alike)."""
 
 from __future__ import annotations
 
@@ -24,11 +25,13 @@ class Progress:
         self.total, self.label = 0, ""
         self.bar: Any = None
         self.last = -float("inf")
+        self.began = time.monotonic()
 
     def start(self, start: Started) -> None:
         """The run's frame count and label (backend, size); opens the bar on a terminal."""
         width, height = start.size
         self.total, self.label = start.frames, f"{start.backend} {width}x{height}"
+        self.began = time.monotonic()
         if not self.quiet and sys.stderr.isatty():
             from tqdm import tqdm
 
@@ -37,13 +40,15 @@ class Progress:
     def update(self, frame: int, seconds: list[float]) -> None:
         """Report that `frame` frames are accumulated (seconds: the time of each)."""
         if self.bar is not None:
-            self.bar.update()
+            self.bar.update(frame - self.bar.n)
         elif not self.quiet and (time.monotonic() - self.last >= PROGRESS_EVERY or frame == 1):
             self.last = time.monotonic()
             recent = seconds[-LAST_FRAMES:]
             ms = 1000 * sum(recent) / len(recent)
+            eta = (self.last - self.began) / frame * (self.total - frame)
+            times = f"{ms:.1f} ms per frame, ETA {eta:.0f} s"
             print(
-                f"{self.label}: frame {frame}/{self.total} ({ms:.1f} ms per frame)",
+                f"{self.label}: frame {frame}/{self.total} ({times})",
                 file=sys.stderr,
                 flush=True,
             )

@@ -25,6 +25,8 @@ def say(line: str) -> None:
 
 def cmd_render(args: argparse.Namespace) -> int:
     """Render a pipeline (default: the built-in one) and write the multi-frame image."""
+    from mfpipe.blocks import BlockError
+    from mfpipe.cluster import SchedulerError
     from mfpipe.render_file import Started, render_to_file
 
     pipeline = scene_flags.apply(values.pipeline(args.pipeline, args.up), args)
@@ -51,7 +53,11 @@ def cmd_render(args: argparse.Namespace) -> int:
                 stop=stop,
                 started=started,
                 progress=progress.update,
+                scheduler=args.scheduler,
             )
+        except (SchedulerError, BlockError) as exc:
+            say(f"mfpipe render: {exc}")
+            return 2
         except Interrupted as exc:
             say(text.stopped_at_once_line(str(exc), stop.deferred, output))
             return exc.exit_code
@@ -117,6 +123,12 @@ def register(add: AddCommand) -> None:
         "--profile",
         action="store_true",
         help="time every pass (synchronised, a little slower) and print the per-pass table",
+    )
+    p.add_argument(
+        "--scheduler",
+        type=values.scheduler,
+        metavar="local[:N]|ADDRESS",
+        help=values.SCHEDULER_HELP + "; the frames go to its workers in blocks, merged in order",
     )
     p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     scene_flags.register(p)

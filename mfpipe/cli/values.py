@@ -17,6 +17,17 @@ SCHEDULER_HELP = (
 """The help of every --scheduler (mfpipe.cluster names schedulers)."""
 
 
+def scheduler(text: str) -> str:
+    """'local', 'local:3' or an address, as given (a bad worker count refused here; an address is
+    checked when it is used)."""
+    from mfpipe.cluster import SchedulerError, parse_scheduler
+
+    try:
+        return str(parse_scheduler(text))
+    except SchedulerError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
 def size(text: str) -> tuple[int, int]:
     """'1280x720' -> (1280, 720), each side in 1..MAX_SIZE."""
     from mfpipe_schemas.pipeline import MAX_SIZE

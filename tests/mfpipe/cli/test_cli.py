@@ -160,7 +160,7 @@ def test_progress_is_printed_as_lines_when_stderr_is_not_a_terminal(tmp_path: Pa
     )
     assert main(["render", str(path), "-o", str(tmp_path / "a.png")]) == 0
     err = capsys.readouterr().err
-    assert re.search(r"^\S+ 64x48: frame 1/3 \(\d+\.\d ms per frame\)$", err, re.M), err
+    assert re.search(r"^\S+ 64x48: frame 1/3 \(\d+\.\d ms per frame, ETA \d+ s\)$", err, re.M), err
     assert "wrote" in err and "3 frames" in err and "\r" not in err
     assert main(["render", str(path), "-o", str(tmp_path / "a.png"), "-q"]) == 0
     assert "frame 1/3" not in capsys.readouterr().err
