@@ -8,6 +8,8 @@ from __future__ import annotations
 
 import math
 import os
+import socket
+import threading
 
 import numpy as np
 import pytest
@@ -315,3 +317,26 @@ def quad_grid(nx: int = 5, ny: int = 4) -> np.ndarray:
             a, b, c, d = points[j, i], points[j, i + 1], points[j + 1, i + 1], points[j + 1, i]
             tris += [[a, b, c], [a, c, d]]
     return np.array(tris)
+
+
+def banner_server(reply: bytes) -> tuple[str, threading.Event]:
+    """A TCP server on a free port that sends `reply` to each connection (or stays silent)."""
+    sock = socket.socket()
+    sock.bind(("127.0.0.1", 0))
+    sock.listen()
+    done = threading.Event()
+
+    def serve() -> None:
+        sock.settimeout(0.2)
+        while not done.is_set():
+            try:
+                conn, _ = sock.accept()
+            except TimeoutError:
+                continue
+            conn.sendall(reply)
+            done.wait(30)
+            conn.close()
+        sock.close()
+
+    threading.Thread(target=serve, daemon=True).start()
+    return f"tcp://127.0.0.1:{sock.getsockname()[1]}", done
