@@ -6,6 +6,7 @@ import argparse
 import sys
 from pathlib import Path
 
+from mfpipe import cluster
 from mfpipe import plugins as registry
 from mfpipe.cli import values
 from mfpipe.cli.parser import AddCommand
@@ -21,7 +22,6 @@ def cmd_accuracy(args: argparse.Namespace) -> int:
     OUT/jobs/).
     """
     from mfpipe import accuracy as study
-    from mfpipe import cluster
 
     size = study.FULL if args.full else study.DEFAULT
     pipeline = values.pipeline(args.pipeline)
