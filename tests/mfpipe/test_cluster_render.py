@@ -20,6 +20,7 @@ from mfpipe import blocks, load
 from mfpipe.cluster_render import render_on_cluster
 from mfpipe.imageio import read_image
 from mfpipe.scheduler import Renderer
+from mfpipe_schemas import Pipeline
 from tests.helpers import boxes_pipeline
 
 EFFECTS = [{"type": t} for t in ("antialiasing", "soft_shadows", "ssao", "depth_of_field")]
@@ -29,14 +30,14 @@ BOXES = [
 ]
 
 
-def pipeline(frames: int, size: tuple[int, int] = (64, 48)) -> object:
+def pipeline(frames: int, size: tuple[int, int] = (64, 48)) -> Pipeline:
     """Two boxes with every effect (each one varies per frame)."""
     data = boxes_pipeline(BOXES, effects=EFFECTS, frames=frames)
     data["output"] = {"size": list(size)}
     return load(data)
 
 
-def serial(p: object, backend: str) -> np.ndarray:
+def serial(p: Pipeline, backend: str) -> np.ndarray:
     """The serial multi-frame of p."""
     with Renderer(p, backend, check_agreement=False) as renderer:
         renderer.run()
