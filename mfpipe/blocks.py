@@ -102,7 +102,8 @@ class Partial:
 
 _OPEN: dict[int, tuple[str, Renderer]] = {}
 """Per worker thread, the Renderer of the last scene it rendered (a GL context is its
-thread's), so a worker prepares and opens each scene once, not once per block."""
+thread's), so a worker opens each scene once, not once per block; closed when the thread
+renders another scene, or when the worker's process ends."""
 
 
 def _renderer(key: str, pipeline: Pipeline, scene: PreparedScene, backend: str | list[str]):
@@ -173,6 +174,11 @@ class Merged:
         """Add the next block (it must start where the merged frames end)."""
         if partial.start != self.frames:
             raise ValueError(f"block {partial.start}..{partial.stop} after {self.frames} frames")
+        if self.backend and partial.backend != self.backend:
+            raise BlockError(
+                f"blocks rendered on {self.backend} and on {partial.backend} (the workers differ "
+                "in what they can start): name one backend"
+            )
         if self.sums is None:
             self.sums = partial.sums.copy()
         else:

@@ -63,9 +63,9 @@ def render_on_cluster(
     spec = backend or pipeline.backends
     from dask.base import tokenize
 
-    key = tokenize(pipeline.model_dump_json(), spec)
     with cluster.client(scheduler) as client:
         shared = client.scatter([pipeline, scene], broadcast=True)
+        key = tokenize(pipeline.model_dump_json(), spec, shared[1].key)  # the scene's content
         futures = [
             client.submit(
                 blocks.render_block, key, *shared, spec, a, b, key=f"mfpipe-{key}-{a}", pure=False

@@ -139,3 +139,6 @@ def test_blocks_merge_only_in_order() -> None:
     merged = blocks.Merged()
     with pytest.raises(ValueError, match=r"block 2\.\.4 after 0 frames"):
         merged.add(blocks.Partial(2, 4, np.zeros(1), 0.0, [], "model"))
+    merged.add(blocks.Partial(0, 2, np.zeros(1), 0.0, [], "moderngl"))
+    with pytest.raises(blocks.BlockError, match="on moderngl and on warp"):
+        merged.add(blocks.Partial(2, 4, np.zeros(1), 0.0, [], "warp"))
