@@ -151,3 +151,33 @@ def test_a_worker_killed_mid_run_loses_no_frames(
     assert killed_at and killed_at[0] < 24 and workers[0].returncode == -signal.SIGKILL
     assert run.complete and run.merged.frames == 24 and len(run.merged.seconds) == 24
     assert_within_bound(run.merged.image(), serial(p, backend), run.merged)
+
+
+@pytest.mark.parametrize("backend", ["warp"])
+def test_a_stop_writes_the_blocks_merged_so_far(tmp_path: Path, backend: str) -> None:
+    """A stop request during a cluster render ends it after the next block: the file holds the
+    mean of the blocks merged in order so far, marked interrupted, as a serial render stopped
+    there would."""
+    from mfpipe.render_file import render_to_file
+    from mfpipe.stop_signals import StopRequests
+
+    p = pipeline(8)
+    stop = StopRequests()
+
+    def progress(frames: int, seconds: list[float]) -> None:
+        stop.signum = signal.SIGINT
+
+    out = tmp_path / "a.exr"
+    written = render_to_file(p, out, backend, stop=stop, progress=progress, scheduler="local:1")
+    assert written.signal == signal.SIGINT and not written.complete
+    assert 1 <= written.frames < 8 and written.planned == 8
+    image, meta = read_image(out)
+    assert meta["interrupted"] == "yes" and meta["frames"] == str(written.frames)
+    peak = 0.0
+    with Renderer(p, backend, check_agreement=False) as renderer:
+        while renderer.frame < written.frames:
+            renderer.step()
+            peak = max(peak, float(np.abs(renderer.image("frame")).max()))
+        reference = renderer.image()
+    difference = np.abs(image.astype(np.float64) - reference)
+    assert (difference <= blocks.bound(image, peak, written.frames)).all()
