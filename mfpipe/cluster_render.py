@@ -52,19 +52,19 @@ def render_on_cluster(
     planned: Callable[[Plan], None] | None = None,
 ) -> BlockRun:
     """Render the pipeline's multi-frame (overrides applied) on the named scheduler; planned is
-    called with the plan before the blocks are sent."""
+    called with the plan once the cluster is up, before the blocks are sent."""
     blocks.refuse(pipeline)
     started = time.perf_counter()
     scene = prepare_scene(pipeline.scene)
     plan = make_plan(pipeline, scene)
     run = BlockRun(blocks.Merged(), plan, scene, {"prepare": time.perf_counter() - started})
-    if planned is not None:
-        planned(plan)
     spec = backend or pipeline.backends
     from dask.base import tokenize
 
     with cluster.client(scheduler) as client:
         shared = client.scatter([pipeline, scene], broadcast=True)
+        if planned is not None:  # the cluster is up: the frames' clock starts here
+            planned(plan)
         key = tokenize(pipeline.model_dump_json(), spec, shared[1].key)  # the scene's content
         futures = [
             client.submit(
