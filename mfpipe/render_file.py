@@ -28,6 +28,7 @@ from mfpipe.convergence import StopRule
 from mfpipe.imageio import check_output, write_image
 from mfpipe.profile import table as profile_table
 from mfpipe.scheduler import Renderer, run_metadata, with_overrides
+from mfpipe.sources.keys import LayerKeys
 from mfpipe.srgb import srgb_to_linear
 from mfpipe.stop_signals import StopRequests
 from mfpipe_schemas import Pipeline
@@ -186,6 +187,7 @@ def _on_cluster(
         "frames_planned": run.plan.frames,
         "pipeline": pipeline_hash(pipeline),
         "legend": legend.metadata(run.scene.keys),
+        "scheduler": scheduler,
     }
     if done:
         image = _with_legend(run.merged.image(), pipeline, run.scene.keys, output)
@@ -226,7 +228,9 @@ def _skipped(renderer: Renderer) -> list[str]:
     return skipped
 
 
-def _with_legend(image: np.ndarray, pipeline: Pipeline, keys: tuple, output: Path) -> np.ndarray:
+def _with_legend(
+    image: np.ndarray, pipeline: Pipeline, keys: tuple[LayerKeys, ...], output: Path
+) -> np.ndarray:
     """The multi-frame to write: with the legend beside it (output.legend right or bottom), or
     as it is, the legend then written to NAME.legend.png (file) or nowhere (none)."""
     where = pipeline.output.legend

@@ -70,6 +70,7 @@ def test_local_2_gives_the_serial_image_within_the_bound(tmp_path: Path, backend
     image = run.merged.image()
     written, meta = read_image(out)
     assert (written == image).all() and meta["frames"] == "12" and meta["backend"] == backend
+    assert meta["scheduler"] == "local:2"
     assert_within_bound(image, serial(p, backend), run.merged)
 
 
