@@ -40,11 +40,11 @@ LAZY = {
 
 
 def __getattr__(name: str) -> object:
-    """A name of LAZY, imported from its module on first use (mfpipe.show needs the viewer
+    """A name of LAZY, imported from its module on first use (mfpipe.show needs the notebook
     extra)."""
     if name not in LAZY:
         raise AttributeError(f"module 'mfpipe' has no attribute {name!r}")
-    with needs("viewer", f"mfpipe.{name}"):
+    with needs("notebook" if name == "show" else "viewer", f"mfpipe.{name}"):
         value = getattr(import_module(LAZY[name]), name)
     globals()[name] = value  # found directly from now on
     return value

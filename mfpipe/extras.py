@@ -11,6 +11,7 @@ from mfpipe.errors import MissingExtra
 MODULES = {
     "geodata": frozenset({"geopandas", "pyogrio", "pyproj", "pyarrow", "pandas"}),
     "viewer": frozenset({"aiohttp", "PIL"}),
+    "notebook": frozenset({"anywidget", "ipywidgets", "traitlets", "PIL"}),
     "study": frozenset({"dask", "distributed", "warp"}),
 }
 """The top-level modules each extra installs (pandas comes with geopandas)."""

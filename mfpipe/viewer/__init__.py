@@ -9,7 +9,8 @@ renderers (the full-size renderer and the smaller one drawn while dragging), vie
 the messages change), loop (drawing and streaming), pages (delivery to each page), frames
 (encoding), legend_image, watch (the live pipeline file), save (downloads), redact (errors as
 a page may read them), guard (Host, Origin, token, headers), server (routes), command (the
-`mfpipe view` options and serving), notebook (mfpipe.show), static/ (the page).
+`mfpipe view` options and serving), notebook (mfpipe.show: a widget over the kernel's comm),
+static/ (the page and the widget's script).
 Importing this package imports none of them (the command line's --help stays light).
 """
 

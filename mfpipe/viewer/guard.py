@@ -9,7 +9,7 @@
 - Token: in the query (the printed URL) or in the HttpOnly, SameSite=Strict cookie the first
   visit with it sets, so the page can drop it from the address bar; compared in constant time.
 - Headers: a Content-Security-Policy (no script or style but the page's own, by their hashes;
-  frame-ancestors 'none' unless a notebook frames the page), Referrer-Policy: no-referrer,
+  frame-ancestors 'none': no other page frames it), Referrer-Policy: no-referrer,
   and a Server header without versions. The page's icon is served without the token.
 """
 
@@ -66,8 +66,6 @@ class Guard:
     """The address the server listens on."""
     origins: frozenset[str] = frozenset()
     """Origins allowed besides the server's own ('*': any), from --allow-origin."""
-    framed: bool = False
-    """Whether another page (a notebook) may frame the page."""
     style: str = "'none'"
     script: str = "'none'"
     """The CSP sources of the page's inline style and script (their hashes)."""
@@ -78,12 +76,11 @@ class Guard:
         token: str,
         bound: str,
         origins: Iterable[str] = (),
-        framed: bool = False,
         style: str = "'none'",
         script: str = "'none'",
     ) -> Guard:
         """A guard with origins normalised (no trailing slash)."""
-        return cls(token, bound, frozenset(o.rstrip("/") for o in origins), framed, style, script)
+        return cls(token, bound, frozenset(o.rstrip("/") for o in origins), style, script)
 
     @property
     def cookie(self) -> str:
@@ -118,9 +115,9 @@ class Guard:
 
     def headers(self) -> dict[str, str]:
         """The headers every response carries."""
-        ancestors = "" if self.framed else "; frame-ancestors 'none'"
+        csp = CSP.format(script=self.script, style=self.style)
         return {
-            "Content-Security-Policy": CSP.format(script=self.script, style=self.style) + ancestors,
+            "Content-Security-Policy": csp + "; frame-ancestors 'none'",
             "Referrer-Policy": "no-referrer",
             "X-Content-Type-Options": "nosniff",
             "Server": "mfpipe",

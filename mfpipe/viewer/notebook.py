@@ -1,56 +1,58 @@
-"""`mfpipe.show(pipeline)`: the viewer's page in a notebook cell, as an <iframe>.
+"""`mfpipe.show(pipeline)`: the viewer in a notebook cell, as a widget streamed over the kernel's
+comm channel, so it works wherever the notebook's front end runs (a remote JupyterLab too).
 
-Design: the notebook gets the very page `mfpipe view` serves (orbit, pan, zoom, focus, frame i
-of n as it refines), so no widget package is needed (anywidget and jupyter_rfb would each add a
-dependency and a second frame path to keep in step with the page). Each show() starts one
-server (aiohttp's make_app, 127.0.0.1, its own random token, port 0: a free one) on the
-process's one asyncio loop in a background thread, so the kernel stays free while frames
-refine. Each show adds a view and never replaces an earlier one: every cell output keeps the
-scene it was made for, and stop() ends one (its port and renderer freed). Renderers work on the
-viewer's one render thread (mfpipe.viewer.view.render_thread), as in `mfpipe view`.
+Design: the widget (anywidget, the `notebook` extra) is one more page of a View: the same
+renderers, orbit, preview frames while dragging and acknowledged frames as `mfpipe view`
+(mfpipe.viewer.loop), with the kernel's comm in place of a WebSocket. Each frame becomes the
+model's `frame` (PNG or JPEG bytes) and `meta` in one state update; the front end
+(static/widget.js) draws it, acknowledges it and sends orbit, pan, zoom, focus and reset as the
+page's messages (mfpipe.viewer.protocol), which the kernel hands to the view. No server and no
+port: nothing but the kernel's own connection carries the frames.
 
-The iframe needs a browser on the machine of the kernel (a local Jupyter or VS Code), since
-the page's URL is 127.0.0.1. Frontends without HTML (nbconvert to PDF) get the image as it is
-when displayed (_repr_png_). moderngl's one EGL context stays current on the thread that made
-it: in a process that rendered with moderngl on another thread first (mfpipe.render in the
-kernel, before show), show needs backend="warp" or a new kernel.
+The views run on the process's one asyncio loop in a background thread, so the kernel stays
+free while frames refine; each show adds a view and stop() ends one. Renderers work on the
+viewer's one render thread (mfpipe.viewer.frames.render_thread). Frontends without widgets
+(nbconvert to PDF) get the image as it is when displayed (image/png). moderngl's one EGL
+context stays current on the thread that made it: in a process that rendered with moderngl on
+another thread first (mfpipe.render in the kernel, before show), show needs backend="warp" or a
+new kernel.
 """
 
 from __future__ import annotations
 
 import asyncio
-import html
-import secrets
+import contextlib
+import json
 import threading
 import time
 from collections.abc import Coroutine
-from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any, TypeVar
-from urllib.parse import urlsplit
 
+import anywidget
 import numpy as np
-from aiohttp import web
+import traitlets
 
-from mfpipe.api import PipelineLike
+from mfpipe.api import PipelineLike, Size
 from mfpipe.loader import load
+from mfpipe.scheduler import with_overrides
 from mfpipe.viewer.frames import encode, render_thread
-from mfpipe.viewer.server import LOCAL, make_app
+from mfpipe.viewer.loop import Loop
+from mfpipe.viewer.pages import Page
 from mfpipe.viewer.view import View
 
 T = TypeVar("T")
 
 FIRST_FRAME_S = 120.0
 """Longest wait for frame 1 after the renderer opened (a stuck backend: an error, not a hang)."""
-SHUTDOWN_S = 1.0
-"""Seconds stop() waits for requests in progress (the pages' sockets are closed first)."""
 
 _LOOP: list[asyncio.AbstractEventLoop] = []
-"""The process's one loop of the shown views' servers, made on the first show and kept."""
+"""The process's one loop of the shown views, made on the first show and kept."""
 _LOOP_LOCK = threading.Lock()
 
 
-def server_loop() -> asyncio.AbstractEventLoop:
-    """The loop every show() serves on, running in a daemon thread of its own."""
+def views_loop() -> asyncio.AbstractEventLoop:
+    """The loop every show() runs its view on, in a daemon thread of its own."""
     with _LOOP_LOCK:
         if not _LOOP:
             loop = asyncio.new_event_loop()
@@ -60,9 +62,9 @@ def server_loop() -> asyncio.AbstractEventLoop:
 
 
 def on_loop(coroutine: Coroutine[Any, Any, T]) -> T:
-    """Run coroutine on the servers' loop and wait for its result here; interrupted (the
-    kernel's stop button), it is cancelled there too, so no half-started server stays."""
-    future = asyncio.run_coroutine_threadsafe(coroutine, server_loop())
+    """Run coroutine on the views' loop and wait for its result here; interrupted (the
+    kernel's stop button), it is cancelled there too, so no half-started view stays."""
+    future = asyncio.run_coroutine_threadsafe(coroutine, views_loop())
     try:
         return future.result()
     except BaseException:
@@ -70,90 +72,136 @@ def on_loop(coroutine: Coroutine[Any, Any, T]) -> T:
         raise
 
 
-@dataclass
-class Shown:
-    """One shown view: its page's URL (with the token) and its server; a notebook displays it
-    as the live page, or as the current image where HTML is not shown."""
+class CommSocket:
+    """A widget as the socket of a Page (see pages.Socket): a frame's announcement and its
+    bytes become the model's meta and frame in one state update; every other message (the
+    view's state, errors, the legend) is a custom comm message, its bytes as a buffer."""
 
-    url: str
-    size: tuple[int, int]
-    """The image's (width, height) in pixels."""
-    view: View = field(repr=False)
-    runner: web.AppRunner | None = field(repr=False)
+    def __init__(self, widget: Shown) -> None:
+        self.widget = widget
+        self.announced: dict[str, Any] | None = None
+        """A message whose bytes come next (Page.tell sends the two under one lock)."""
+
+    async def send_str(self, data: str) -> None:
+        """A message: kept until its bytes come, or sent at once."""
+        message = json.loads(data)
+        if "bytes" in message:
+            self.announced = message
+        else:
+            self.widget.send(message)
+
+    async def send_bytes(self, data: bytes) -> None:
+        """The bytes of the message announced last."""
+        message, self.announced = self.announced, None
+        if message is None:
+            raise RuntimeError("bytes sent to a widget without a message announcing them")
+        if message["type"] == "frame":
+            with self.widget.hold_sync():
+                self.widget.meta = message
+                self.widget.frame = data
+        else:
+            self.widget.send(message, [data])
+
+
+class Shown(anywidget.AnyWidget):
+    """One shown view: a notebook displays it as the live widget (or its current image where
+    widgets are not shown); image() reads the multi-frame, stop() ends it."""
+
+    _esm = Path(__file__).with_name("static") / "widget.js"
+    frame = traitlets.Bytes(b"").tag(sync=True)
+    """The newest frame sent: sRGB PNG (the complete multi-frame) or JPEG bytes."""
+    meta = traitlets.Dict().tag(sync=True)
+    """What goes with it: frame, frames, format, backend, size, preview (see loop.Loop.meta)."""
+    width = traitlets.Int(0).tag(sync=True)
+    height = traitlets.Int(0).tag(sync=True)
+    """The size the frames are drawn at (previews while dragging are smaller, scaled up)."""
+
+    def __init__(self, view: View) -> None:
+        super().__init__()
+        self.view = view
+        self.page = Page(CommSocket(self))
+        self.task: asyncio.Task | None = None
+        self.on_msg(self._received)
+
+    async def start(self) -> None:
+        """On the views' loop: open the renderer, connect the widget as a page and start the
+        loop; return once frame 1 reached the model (the loop's error, or a timeout, raises)."""
+        view = self.view
+        try:
+            await view.start()
+            assert view.renderers is not None
+            self.width, self.height = view.renderers.full.plan.size
+            await view.connect(self.page)
+            self.task = asyncio.create_task(Loop(view).run())
+            deadline = time.monotonic() + FIRST_FRAME_S
+            while not self.frame:
+                if self.task.done():
+                    self.task.result()
+                if time.monotonic() > deadline:
+                    raise TimeoutError(f"mfpipe.show: no frame in {FIRST_FRAME_S:.0f} s")
+                await asyncio.sleep(0.01)
+        except BaseException:
+            await self._end()
+            raise
+
+    def _received(self, _widget: Any, content: Any, _buffers: Any) -> None:
+        """A message of the front end (in the kernel's thread): given to the view on its loop,
+        which parses it strictly and tells the widget of any error."""
+        if self.task is not None and not self.task.done():
+            text = json.dumps(content)
+            asyncio.run_coroutine_threadsafe(self.view.receive(self.page, text), views_loop())
+
+    async def _end(self) -> None:
+        """On the views' loop: stop the view's loop and close its renderers."""
+        task, self.task = self.task, None
+        if task is not None:
+            task.cancel()
+            with contextlib.suppress(asyncio.CancelledError):
+                await task
+        self.view.disconnect(self.page)
+        await self.view.close()
 
     @property
-    def port(self) -> int:
-        """The port the page is served on."""
-        port = urlsplit(self.url).port
-        assert port is not None
-        return port
-
-    def _repr_html_(self) -> str:
-        """The live page in an iframe of the image's size (the page fills it, its status and
-        controls over the image, so the image is drawn at the pipeline's size)."""
-        if self.runner is None:
-            return "<p>mfpipe.show: this view was stopped</p>"
-        width, height = self.size
-        return (
-            f'<iframe src="{html.escape(self.url)}" width="{width}" height="{height}" '
-            'style="border: 0" allow="fullscreen" title="mfpipe view"></iframe>'
-        )
-
-    def _repr_png_(self) -> bytes:
-        """The current multi-frame as sRGB PNG, the same bytes the page gets at rest."""
-        return encode(self.image(), "png")
+    def size(self) -> tuple[int, int]:
+        """The image's (width, height) in pixels."""
+        return self.width, self.height
 
     def image(self) -> np.ndarray:
         """The multi-frame accumulated so far, (H, W, 4) float32 linear RGBA, top row first
         (read in the render thread, between two frames)."""
         renderers = self.view.renderers
-        if self.runner is None or renderers is None:
+        if renderers is None:
             raise RuntimeError("mfpipe.show: this view was stopped; show the pipeline again")
         return render_thread().submit(renderers.full.image).result()
 
+    def _repr_mimebundle_(self, **kwargs: Any) -> tuple[dict, dict] | None:
+        """The widget, and the current multi-frame as sRGB PNG for frontends without widgets."""
+        bundle = super()._repr_mimebundle_(**kwargs)
+        if bundle is None or self.view.renderers is None:
+            return bundle
+        data, metadata = bundle
+        return {**data, "image/png": encode(self.image(), "png")}, metadata
+
     def stop(self) -> None:
-        """Stop serving and close the renderer: the port is free again, the page disconnects."""
-        if self.runner is not None:
-            runner, self.runner = self.runner, None
-            on_loop(runner.cleanup())
-
-
-async def _start(view: View, port: int) -> tuple[web.AppRunner, str]:
-    """Serve view on 127.0.0.1:port (0: a free one) behind a new token, once its renderer
-    opened and drew frame 1; the runner and the page's URL."""
-    token = secrets.token_urlsafe(24)
-    app = make_app(view, token, framed=True)
-    runner = web.AppRunner(app, access_log=None, shutdown_timeout=SHUTDOWN_S)
-    try:
-        await runner.setup()  # opens the renderer and starts the view's loop
-        site = web.TCPSite(runner, LOCAL, port)
-        await site.start()
-        deadline = time.monotonic() + FIRST_FRAME_S
-        while view.renderers is not None and view.renderers.full.frame == 0:
-            if time.monotonic() > deadline:
-                raise TimeoutError(f"mfpipe.show: no frame in {FIRST_FRAME_S:.0f} s")
-            await asyncio.sleep(0.01)
-    except BaseException:
-        await runner.cleanup()
-        raise
-    return runner, f"http://{LOCAL}:{runner.addresses[0][1]}/?token={token}"
+        """Stop refining and close the renderer and the widget (twice is fine)."""
+        if self.view.renderers is not None:
+            on_loop(self._end())
+        self.close()
 
 
 def show(
     pipeline: PipelineLike,
     backend: str | list[str] | None = None,
-    size: tuple[int, int] | None = None,
-    port: int = 0,
+    size: Size | None = None,
 ) -> Shown:
-    """Serve the interactive view of pipeline on this machine and return it for display: the
-    page in an iframe (HTML frontends) or the current image (PNG); stop() ends it."""
-    loaded = load(pipeline)
+    """Show the interactive view of pipeline in a notebook: returns once frame 1 is drawn, a
+    widget that refines to frame n and follows orbit (drag), pan (shift-drag), zoom (wheel),
+    focus (click) and reset (double-click); stop() ends it.
 
-    async def start() -> tuple[View, web.AppRunner, str]:
-        view = View(loaded, backend, size=size)  # its asyncio.Event belongs to this loop
-        return view, *(await _start(view, port))
-
-    view, runner, url = on_loop(start())
-    assert view.renderers is not None
-    width, height = view.renderers.full.plan.size
-    return Shown(url, (width, height), view, runner)
+    >>> view = mfpipe.show("examples/voronoi.yaml", backend="warp")  # doctest: +SKIP
+    >>> view.image().shape  # doctest: +SKIP
+    (360, 640, 4)
+    """
+    shown = Shown(View(with_overrides(load(pipeline), size=size), backend))
+    on_loop(shown.start())
+    return shown

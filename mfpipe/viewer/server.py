@@ -120,13 +120,12 @@ def make_app(
     token: str,
     bound: str = LOCAL,
     origins: Iterable[str] = (),
-    framed: bool = False,
 ) -> web.Application:
     """The application: the page at /, the WebSocket at /ws, behind the guard of token (see
-    guard.Guard for bound, origins and framed); the view starts and stops with it, and so does
+    guard.Guard for bound and origins); the view starts and stops with it, and so does
     the watch of its pipeline file (view.source, when given)."""
     style, script = page_html()[1]
-    guard = Guard.of(token, bound, origins, framed, style=style, script=script)
+    guard = Guard.of(token, bound, origins, style=style, script=script)
     app = web.Application(middlewares=[middleware(guard, frozenset(STATIC))])
     app[VIEW], app[SOCKETS] = view, weakref.WeakSet()
     app.router.add_get("/", index)

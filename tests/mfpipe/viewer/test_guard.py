@@ -120,17 +120,6 @@ def test_token_cookie_host_origin_and_headers() -> None:
     run_guarded(guard, test)
 
 
-def test_a_framed_page_may_be_framed() -> None:
-    """The notebook's page (framed) has no frame-ancestors limit; the rest of the CSP stays."""
-    guard = Guard.of(TOKEN, "127.0.0.1", framed=True)
-
-    async def test(client: TestClient) -> None:
-        csp = (await client.get(f"/?token={TOKEN}")).headers["Content-Security-Policy"]
-        assert "frame-ancestors" not in csp and "default-src 'none'" in csp
-
-    run_guarded(guard, test)
-
-
 def test_cookie_names_differ_per_server() -> None:
     """Two servers (two tokens) on one host set cookies of different names, so one does not
     overwrite the other's; the name does not hold the token."""

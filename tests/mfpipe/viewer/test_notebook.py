@@ -1,6 +1,8 @@
-"""mfpipe.show in a notebook: the viewer's page in an iframe behind its token, refining to frame
-n, side by side with a second show, stopped with its port freed; Result as a PNG; and a real
-notebook run by nbclient on an ipykernel made for this interpreter.
+"""mfpipe.show in a notebook: a widget whose frames arrive as its model's state (no server, no
+port), refining to frame n; messages of the front end (acknowledgements, orbit, rest, bad ones)
+handled through the widget's comm; two shows side by side; stop; Result as a PNG; and a real
+notebook run by nbclient on an ipykernel made for this interpreter, whose comm carries the
+widget's frames.
 
 The shows run in a fresh process (one per module, spawned): moderngl's one EGL context stays
 current on the thread that made it, and earlier tests in this process render on the main thread,
@@ -9,36 +11,30 @@ while show renders on the viewer's render thread. A notebook's kernel is such a 
 
 from __future__ import annotations
 
-import asyncio
 import base64
-import html
+import inspect
 import io
 import json
 import multiprocessing
-import re
-import shutil
-import socket
+import subprocess
 import sys
 import threading
-import urllib.error
-import urllib.request
-from collections.abc import Iterator
+import time
+from collections.abc import Callable, Iterator
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 from typing import Any
 
-import aiohttp
 import nbformat
 import numpy as np
 import pytest
 from IPython.core.formatters import DisplayFormatter
 from nbclient import NotebookClient
 from PIL import Image
-from playwright import sync_api as playwright
 
 import mfpipe
 from mfpipe.viewer.view import render_thread
-from tests.helpers import TWO_BOXES, boxes_pipeline, require_available, unavailable
+from tests.helpers import TWO_BOXES, boxes_pipeline, require_available
 
 FRAMES = 4
 PIPELINE = boxes_pipeline(
@@ -46,8 +42,28 @@ PIPELINE = boxes_pipeline(
     frames=FRAMES,
     effects=[{"type": "antialiasing"}, {"type": "ssao", "radius": 0.6, "samples_per_frame": 4}],
 )
-IFRAME = re.compile(r'<iframe src="([^"]+)" width="(\d+)" height="(\d+)"')
-URL = re.compile(r"http://127\.0\.0\.1:(\d+)/\?token=[\w-]{20,}")
+WIDGET = "application/vnd.jupyter.widget-view+json"
+
+
+def tell(shown: Any, content: dict[str, Any]) -> None:
+    """A custom message of the widget's front end, as the kernel's comm hands it over."""
+    data = {"method": "custom", "content": content}
+    shown.comm.handle_msg({"content": {"data": data}, "buffers": []})
+
+
+TELL = "from typing import Any\n" + inspect.getsource(tell)
+"""tell, defined in a notebook's kernel."""
+
+
+_WIDGET_RUNS: dict[str, dict[str, Any]] = {}
+"""probe_widget's answer per backend (two tests read it)."""
+
+
+def widget_run(fresh: ProcessPoolExecutor, backend: str) -> dict[str, Any]:
+    """probe_widget(backend) in the fresh process, run once per backend."""
+    if backend not in _WIDGET_RUNS:
+        _WIDGET_RUNS[backend] = fresh.submit(probe_widget, backend).result(timeout=180)
+    return _WIDGET_RUNS[backend]
 
 
 @pytest.fixture(scope="module")
@@ -68,57 +84,58 @@ def srgb8(image: np.ndarray) -> np.ndarray:
     return np.round(mfpipe.to_srgb(image)[..., :3] * 255.0).astype(np.uint8)
 
 
-async def statuses(*urls: str) -> list[int | str]:
-    """The HTTP status of a GET of each URL, or 'refused' where nothing listens."""
-    out: list[int | str] = []
-    async with aiohttp.ClientSession() as session:
-        for url in urls:
-            try:
-                async with session.get(url) as response:
-                    out.append(response.status)
-            except aiohttp.ClientConnectorError:
-                out.append("refused")
-    return out
+def until(done: Callable[[], bool], what: str, timeout: float = 60.0) -> None:
+    """Wait for done() (the views run on their own thread); a TimeoutError naming what."""
+    deadline = time.monotonic() + timeout
+    while not done():
+        if time.monotonic() > deadline:
+            raise TimeoutError(f"no {what} in {timeout:.0f} s")
+        time.sleep(0.02)
 
 
-async def until_done(url: str) -> tuple[list[dict[str, Any]], bytes]:
-    """The page's stream, acknowledged frame by frame up to frame n: each frame's metadata and
-    the last frame's bytes."""
-    ws_url = url.replace("/?", "/ws?").replace("http:", "ws:")
-    metas: list[dict[str, Any]] = []
-    async with aiohttp.ClientSession() as session, session.ws_connect(ws_url) as ws:
-        while not metas or metas[-1]["frame"] < metas[-1]["frames"]:
-            if metas:
-                await ws.send_json({"type": "ack"})
-            meta = json.loads(await ws.receive_str(timeout=60))
-            while meta["type"] != "frame":  # the view's state (controls, file status)
-                meta = json.loads(await ws.receive_str(timeout=60))
-            metas.append(meta)
-            data = await ws.receive_bytes(timeout=60)
-    return metas, data
+def acknowledged_to_n(shown: Any) -> list[dict[str, Any]]:
+    """Acknowledge each frame as a front end does once it drew it, up to frame n at full size;
+    the metadata of every frame seen."""
+    metas = [dict(shown.meta)]
+    while shown.meta["frame"] < FRAMES or shown.meta["preview"]:
+        seen = (shown.meta["version"], shown.meta["frame"])
+        tell(shown, {"type": "ack"})
+        until(lambda seen=seen: (shown.meta["version"], shown.meta["frame"]) != seen, "frame")
+        metas.append(dict(shown.meta))
+    return metas
 
 
-def probe_page(backend: str) -> dict[str, Any]:
-    """In the fresh process: show PIPELINE, load its page with, without and with a wrong token,
-    follow its stream to frame n, and compare the shown image with a fresh render."""
+def probe_widget(backend: str) -> dict[str, Any]:
+    """In the fresh process: show PIPELINE, follow its frames to n, orbit while moving (a
+    preview), rest (back to n), send a bad message; what the widget held at each step."""
     shown = mfpipe.show(PIPELINE, backend)
     try:
-        base = shown.url.split("?")[0]
-        codes = asyncio.run(statuses(shown.url, base, base + "?token=guess"))
-        metas, last = asyncio.run(until_done(shown.url))
+        first = {"meta": dict(shown.meta), "frame": shown.frame, "state": shown.get_state()}
+        metas = acknowledged_to_n(shown)
         image = shown.image()
         fresh = render_thread().submit(lambda: mfpipe.render(PIPELINE, backend).image).result()
-        formats = DisplayFormatter().format(shown)[0]
+        done = {"frame": shown.frame, "bundle": shown._repr_mimebundle_()[0]}
+        eye = shown.view.orbit.eye().tolist()
+        tell(shown, {"type": "orbit", "dx": 60.0, "dy": 0.0, "moving": True})
+        tell(shown, {"type": "ack"})
+        until(lambda: shown.meta["preview"], "preview frame")
+        moving = {"meta": dict(shown.meta), "eye": shown.view.orbit.eye().tolist()}
+        tell(shown, {"type": "rest"})
+        rested = acknowledged_to_n(shown)[-1]
+        told: list[dict[str, Any]] = []
+        shown.send = lambda content, buffers=None: told.append(content)
+        tell(shown, {"type": "orbit", "dx": "far"})
+        until(lambda: bool(told), "error message")
         return {
-            "url": shown.url,
-            "html": shown._repr_html_(),
-            "codes": codes,
+            "first": first,
             "metas": metas,
-            "last": last,
             "image": image,
             "fresh": fresh,
-            "formats": sorted(formats),
-            "png": shown._repr_png_(),
+            "done": done,
+            "eye": eye,
+            "moving": moving,
+            "rested": rested,
+            "told": told,
             "threads": [t.name for t in threading.enumerate()],
         }
     finally:
@@ -126,19 +143,15 @@ def probe_page(backend: str) -> dict[str, Any]:
 
 
 def probe_two(backend: str) -> dict[str, Any]:
-    """In the fresh process: two shows of two sizes at once, each streamed to frame n, and one
-    show's token tried on the other's port."""
+    """In the fresh process: two shows of two sizes at once, each followed to frame n."""
     first = mfpipe.show(PIPELINE, backend)
-    second = mfpipe.show(PIPELINE, backend, size=(32, 24))
+    second = mfpipe.show(PIPELINE, backend, size="32x24")
     try:
-        crossed = second.url.split("?")[0] + "?" + first.url.split("?")[1]
-        codes = asyncio.run(statuses(first.url, second.url, crossed))
-        streams = [asyncio.run(until_done(s.url))[0][-1] for s in (first, second)]
+        lasts = [acknowledged_to_n(shown)[-1] for shown in (first, second)]
         return {
-            "urls": [first.url, second.url],
-            "htmls": [first._repr_html_(), second._repr_html_()],
-            "codes": codes,
-            "lasts": streams,
+            "ids": [first.model_id, second.model_id],
+            "sizes": [first.size, second.size],
+            "lasts": lasts,
             "shapes": [first.image().shape, second.image().shape],
             "loops": [t.name for t in threading.enumerate()].count("mfpipe-show"),
         }
@@ -148,25 +161,22 @@ def probe_two(backend: str) -> dict[str, Any]:
 
 
 def probe_stop(backend: str) -> dict[str, Any]:
-    """In the fresh process: show twice, stop the first (twice: no error), then what answers on
-    its port and on the second's, whether its port can be bound again, what image() says."""
+    """In the fresh process: show twice, stop the first (twice: no error), then what the first
+    says and whether the second still refines."""
     first, second = mfpipe.show(PIPELINE, backend), mfpipe.show(PIPELINE, backend)
     try:
         first.stop()
         first.stop()
-        codes = asyncio.run(statuses(first.url, second.url))
-        with socket.socket() as sock:
-            sock.bind(("127.0.0.1", first.port))  # raises if the port were still taken
         try:
             first.image()
             error = ""
         except RuntimeError as exc:
             error = str(exc)
         return {
-            "codes": codes,
             "error": error,
-            "html": first._repr_html_(),
+            "comm": first.comm,
             "renderer": first.view.renderers,
+            "second": acknowledged_to_n(second)[-1]["frame"],
         }
     finally:
         second.stop()
@@ -213,97 +223,75 @@ def test_moderngl_on_a_second_thread_says_why(probe: Any, owner: str, caller: st
     assert f"current on thread '{owner}" in error and caller in error and "warp" in error
 
 
-_KEPT: list[Any] = []
-"""In the fresh process: the shows that start_show keeps until stop_kept."""
-
-
-def start_show(backend: str) -> str:
-    """In the fresh process: show PIPELINE and keep it running; its HTML."""
-    _KEPT.append(mfpipe.show(PIPELINE, backend))
-    return _KEPT[-1]._repr_html_()
-
-
-def stop_kept() -> None:
-    """In the fresh process: stop the shows start_show kept."""
-    while _KEPT:
-        _KEPT.pop().stop()
-
-
-@pytest.mark.slow
-@pytest.mark.browser
-def test_iframe_refines_in_a_browser(
-    fresh: ProcessPoolExecutor, backend: str, tmp_path: Path
-) -> None:
-    """The HTML a notebook puts in its output, opened in headless system Chromium: the framed
-    page connects and refines to frame n at the image's size (look at tmp_path/notebook.png)."""
-    browser_path = shutil.which("chromium") or shutil.which("chromium-browser")
-    if browser_path is None:
-        unavailable("no system Chromium (apt-get install chromium)")
-    output = fresh.submit(start_show, backend).result(timeout=180)
-    try:
-        notebook = tmp_path / "notebook.html"
-        notebook.write_text(f"<!doctype html><html><body>{output}</body></html>")
-        with playwright.sync_playwright() as p:
-            browser = p.chromium.launch(executable_path=browser_path, headless=True)
-            try:
-                page = browser.new_page(viewport={"width": 600, "height": 300})
-                page.goto(notebook.as_uri())
-                framed = page.frame_locator("iframe")
-                framed.locator("#image").wait_for(timeout=60_000)
-                inner = page.frames[1]
-                inner.wait_for_function(f"window.mfpipe.frame === {FRAMES}", timeout=60_000)
-                page.screenshot(path=tmp_path / "notebook.png")
-                box = framed.locator("#image").bounding_box()
-                assert box is not None and (box["width"], box["height"]) == (64, 48)
-                assert backend in framed.locator("#status").inner_text()
-            finally:
-                browser.close()
-    finally:
-        fresh.submit(stop_kept).result(timeout=60)
-
-
-def test_show_serves_the_page_behind_its_token_to_frame_n(
+def test_show_streams_frames_as_widget_state_to_frame_n(
     fresh: ProcessPoolExecutor, backend: str
 ) -> None:
-    """show() displays as an iframe of the page's 127.0.0.1 URL with its token, sized from the
-    pipeline's 64 x 48 (and PNG where HTML is not shown); the URL answers 200, without its token
-    or with another 403; the page's stream reaches frame n on the backend, and at rest its PNG,
-    image() and _repr_png_ are all the same picture as a fresh render's, bit for bit; one loop
-    thread serves the shows."""
-    got = fresh.submit(probe_page, backend).result(timeout=180)
-    src, width, height = IFRAME.search(got["html"]).groups()  # type: ignore[union-attr]
-    assert html.unescape(src) == got["url"] and URL.fullmatch(got["url"])
-    assert (int(width), int(height)) == (64, 48)
-    assert got["formats"] == ["image/png", "text/html", "text/plain"]
-    assert got["codes"] == [200, 403, 403]
+    """show() returns once frame 1 is the widget's state (JPEG bytes of 64 x 48, with the ES
+    module that draws it); each acknowledgement brings the next frame, up to the complete
+    multi-frame as PNG, the same picture as a fresh render's; displayed, it is the widget and
+    that PNG; one loop thread runs the shows."""
+    got = widget_run(fresh, backend)
+    first = got["first"]
+    assert first["meta"]["frame"] == 1 and first["meta"]["format"] == "jpeg"
+    assert pixels(first["frame"]).shape == (48, 64, 3)
+    state = first["state"]
+    assert (state["width"], state["height"]) == (64, 48) and state["frame"] == first["frame"]
+    assert "export default" in state["_esm"] and 'model.send({ type: "ack" })' in state["_esm"]
     metas = got["metas"]
-    assert metas[-1]["frame"] == FRAMES and metas[-1]["format"] == "png"
+    assert [m["frame"] for m in metas][-1] == FRAMES and metas[-1]["format"] == "png"
     assert {m["backend"] for m in metas} == {backend}
     assert np.array_equal(got["image"], got["fresh"])
-    assert got["png"] == got["last"]
-    assert np.array_equal(pixels(got["png"]), srgb8(got["fresh"]))
+    assert np.array_equal(pixels(got["done"]["frame"]), srgb8(got["fresh"]))
+    bundle = got["done"]["bundle"]
+    assert set(bundle) == {WIDGET, "image/png", "text/plain"}
+    assert bundle["image/png"] == got["done"]["frame"]
     assert got["threads"].count("mfpipe-show") == 1
 
 
-def test_two_shows_serve_side_by_side(fresh: ProcessPoolExecutor, backend: str) -> None:
-    """Two shows at once (one loop thread): two ports and tokens, each page answers and refines
-    to frame n at its own size; one show's token does not open the other."""
+def test_front_end_messages_move_the_view(fresh: ProcessPoolExecutor, backend: str) -> None:
+    """An orbit drag from the front end moves the camera and brings a preview frame at half
+    the size; its rest refines the new view to frame n at full size; a bad message is answered
+    with an error message naming the field, and the view goes on."""
+    got = widget_run(fresh, backend)
+    moving = got["moving"]
+    assert moving["meta"]["preview"] and moving["meta"]["size"] == [32, 24]
+    assert not np.allclose(moving["eye"], got["eye"])
+    rested = got["rested"]
+    assert (rested["frame"], rested["size"], rested["format"]) == (FRAMES, [64, 48], "png")
+    assert rested["version"] > got["metas"][-1]["version"]
+    (error,) = got["told"]
+    assert error["type"] == "error" and "orbit.dx" in error["message"]
+
+
+def test_two_shows_refine_side_by_side(fresh: ProcessPoolExecutor, backend: str) -> None:
+    """Two shows at once (one loop thread), two widgets: each refines to frame n at its own
+    size ('32x24' accepted)."""
     got = fresh.submit(probe_two, backend).result(timeout=180)
-    ports = [URL.fullmatch(url).group(1) for url in got["urls"]]  # type: ignore[union-attr]
-    assert ports[0] != ports[1]
-    assert got["codes"] == [200, 200, 403]
-    lasts = [(m["frame"], m["size"]) for m in got["lasts"]]
-    assert lasts == [(FRAMES, [64, 48]), (FRAMES, [32, 24])]
-    assert got["shapes"] == [(48, 64, 4), (24, 32, 4)]
-    assert 'width="32" height="24"' in got["htmls"][1] and got["loops"] == 1
+    assert got["ids"][0] != got["ids"][1]
+    assert got["sizes"] == [(64, 48), (32, 24)]
+    assert [(m["frame"], m["size"]) for m in got["lasts"]] == [
+        (FRAMES, [64, 48]),
+        (FRAMES, [32, 24]),
+    ]
+    assert got["shapes"] == [(48, 64, 4), (24, 32, 4)] and got["loops"] == 1
 
 
-def test_stop_frees_the_port_and_keeps_the_other(fresh: ProcessPoolExecutor, backend: str) -> None:
-    """After stop() (twice is fine) nothing listens on its port and it can be bound again, its
-    renderer is closed, image() says it was stopped; the other show still answers."""
+def test_stop_closes_the_widget_and_keeps_the_other(
+    fresh: ProcessPoolExecutor, backend: str
+) -> None:
+    """After stop() (twice is fine) its renderer and its comm are closed, image() says it was
+    stopped; the other show still refines to frame n."""
     got = fresh.submit(probe_stop, backend).result(timeout=180)
-    assert got["codes"] == ["refused", 200]
-    assert got["renderer"] is None and "stopped" in got["error"] and "stopped" in got["html"]
+    assert got["renderer"] is None and got["comm"] is None and "stopped" in got["error"]
+    assert got["second"] == FRAMES
+
+
+def test_show_without_the_notebook_extra_names_it() -> None:
+    """Without anywidget, mfpipe.show fails with one line naming the notebook extra."""
+    code = "import sys; sys.modules['anywidget'] = None; import mfpipe; mfpipe.show"
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert done.returncode == 1
+    assert done.stderr.strip().splitlines()[-1].endswith("pip install 'mfpipe[notebook]'")
 
 
 def test_result_displays_as_png(backend: str) -> None:
@@ -331,31 +319,48 @@ def kernel(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> str:
     return "mfpipe-test"
 
 
+ORBIT_CELL = """
+import json, time
+before = shown.view.orbit.eye().tolist()
+tell(shown, {"type": "orbit", "dx": 60.0, "dy": 0.0, "moving": True})
+tell(shown, {"type": "ack"})
+deadline = time.monotonic() + 60
+while not shown.meta.get("preview") and time.monotonic() < deadline:
+    time.sleep(0.02)
+print(json.dumps({"before": before, "after": shown.view.orbit.eye().tolist(),
+                  "meta": shown.meta}))
+"""
+
+
+def widget_states(nb: Any) -> dict[str, Any]:
+    """The widget models nbclient recorded from the kernel's comm messages, by model id."""
+    return nb.metadata["widgets"]["application/vnd.jupyter.widget-state+json"]["state"]
+
+
 @pytest.mark.slow
-def test_notebook_shows_the_viewer(kernel: str, tmp_path: Path, backend: str) -> None:
-    """A notebook run by nbclient: the cell that calls mfpipe.show outputs HTML with an iframe
-    whose URL answers 200 while the kernel runs, and a PNG of 64 x 48; after the cell that stops
-    it, the URL is refused."""
+def test_notebook_shows_the_widget(kernel: str, tmp_path: Path, backend: str) -> None:
+    """A notebook run by nbclient: the cell that calls mfpipe.show outputs the widget (and a
+    PNG of 64 x 48); its model, with frame 1 as bytes, came over the kernel's comm; a message
+    of the front end handed to the widget in the kernel orbits the camera and brings a preview;
+    the cell that stops it closes the widget."""
     nb = nbformat.v4.new_notebook()
-    nb.cells = [
-        nbformat.v4.new_code_cell(
-            f"import mfpipe\nshown = mfpipe.show({PIPELINE!r}, backend={backend!r})\nshown"
-        ),
-        nbformat.v4.new_code_cell("shown.stop()"),
-    ]
+    show = f"import mfpipe\nshown = mfpipe.show({PIPELINE!r}, backend={backend!r})\nshown"
+    sources = [show, TELL, ORBIT_CELL, "shown.stop()\nshown.comm is None"]
+    nb.cells = [nbformat.v4.new_code_cell(source) for source in sources]
     client = NotebookClient(
         nb, kernel_name=kernel, timeout=60, resources={"metadata": {"path": str(tmp_path)}}
     )
-    with client.setup_kernel():
-        client.execute_cell(nb.cells[0], 0)
-        (result,) = [o for o in nb.cells[0].outputs if o["output_type"] == "execute_result"]
-        found = IFRAME.search(result["data"]["text/html"])
-        assert found is not None, result["data"]
-        url = html.unescape(found.group(1))
-        assert URL.fullmatch(url)
-        with urllib.request.urlopen(url, timeout=30) as response:
-            assert response.status == 200
-        assert pixels(base64.b64decode(result["data"]["image/png"])).shape == (48, 64, 3)
-        client.execute_cell(nb.cells[1], 1)
-        with pytest.raises(urllib.error.URLError):  # the kernel runs on, the view is stopped
-            urllib.request.urlopen(url, timeout=30)
+    client.execute()
+    (result,) = [o for o in nb.cells[0].outputs if o["output_type"] == "execute_result"]
+    model_id = result["data"][WIDGET]["model_id"]
+    assert pixels(base64.b64decode(result["data"]["image/png"])).shape == (48, 64, 3)
+    model = widget_states(nb)[model_id]
+    assert model["model_name"] == "AnyModel" and "export default" in model["state"]["_esm"]
+    (frame,) = [b for b in model["buffers"] if b["path"] == ["frame"]]
+    assert pixels(base64.b64decode(frame["data"])).shape in ((48, 64, 3), (24, 32, 3))
+    (printed,) = [o for o in nb.cells[2].outputs if o["output_type"] == "stream"]
+    moved = json.loads(printed["text"])
+    assert moved["meta"]["preview"] and moved["meta"]["size"] == [32, 24]
+    assert not np.allclose(moved["before"], moved["after"])
+    (closed,) = [o for o in nb.cells[3].outputs if o["output_type"] == "execute_result"]
+    assert closed["data"]["text/plain"] == "True"
