@@ -21,6 +21,7 @@ except PackageNotFoundError:  # imported from a source tree that was never insta
 
 if TYPE_CHECKING:
     from mfpipe.api import Progress, Result, progressive, render
+    from mfpipe.in_memory import extrude
     from mfpipe.loader import load
     from mfpipe.scheduler import Renderer
     from mfpipe.srgb import to_srgb
@@ -31,6 +32,7 @@ LAZY = {
     "Result": "mfpipe.api",
     "progressive": "mfpipe.api",
     "render": "mfpipe.api",
+    "extrude": "mfpipe.in_memory",
     "load": "mfpipe.loader",
     "Renderer": "mfpipe.scheduler",
     "to_srgb": "mfpipe.srgb",
@@ -64,6 +66,7 @@ __all__ = [
     "Result",
     "SceneError",
     "__version__",
+    "extrude",
     "load",
     "progressive",
     "render",

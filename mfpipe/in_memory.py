@@ -1,9 +1,11 @@
-"""Meshes in memory as pipelines: a trimesh.Trimesh, or (vertices, faces) arrays, drawn as a mesh
-file is (the built-in city's effects and auto camera around it, z up as in mfpipe's world).
+"""Data in memory as pipelines and layers: a mesh (a trimesh.Trimesh, or (vertices, faces)
+arrays) drawn as a mesh file is (the built-in city's effects and auto camera around it, z up as
+in mfpipe's world), and a geopandas.GeoDataFrame as an extrude layer (extrude()).
 
-Pipelines are files and plain data, so the mesh is written once, as PLY, to a folder of this
-process's own (removed when it exits), under a name made of its content's hash: the same mesh
-is one file, and Renderer.update re-reads it like any mesh file.
+Pipelines are files and plain data, so the data is written once, as PLY or GeoPackage (which
+keeps the frame's CRS, read as a file's), to a folder of this process's own (removed when it
+exits), under a name made of its content's hash: the same data is one file, and
+Renderer.update re-reads it like any file.
 """
 
 from __future__ import annotations
@@ -19,9 +21,19 @@ from mfpipe.errors import PipelineError
 
 SOURCE = "<mesh>"
 """How errors name an in-memory mesh."""
+SOURCE_FRAME = "<GeoDataFrame>"
+"""How errors name an in-memory GeoDataFrame."""
 
 _FOLDER: list[tempfile.TemporaryDirectory[str]] = []
-"""The process's folder of mesh files, made on first use (removed at exit by its finaliser)."""
+"""The process's folder of in-memory data files, made on first use (removed at exit by its
+finaliser)."""
+
+
+def _folder() -> Path:
+    """The process's folder of in-memory data files."""
+    if not _FOLDER:
+        _FOLDER.append(tempfile.TemporaryDirectory(prefix="mfpipe-in-memory-"))
+    return Path(_FOLDER[0].name)
 
 
 def is_mesh_data(source: object) -> bool:
@@ -65,9 +77,61 @@ def mesh_file(source: Any) -> Path:
     data = trimesh.Trimesh(vertices, faces, process=False).export(file_type="ply")
     if not isinstance(data, bytes):  # binary PLY: trimesh returns bytes
         raise TypeError(f"trimesh exported PLY as {type(data).__name__}, not bytes")
-    if not _FOLDER:
-        _FOLDER.append(tempfile.TemporaryDirectory(prefix="mfpipe-meshes-"))
-    path = Path(_FOLDER[0].name) / f"mesh-{hashlib.sha256(data).hexdigest()[:16]}.ply"
+    path = _folder() / f"mesh-{hashlib.sha256(data).hexdigest()[:16]}.ply"
     if not path.exists():
         path.write_bytes(data)
     return path
+
+
+def _geodataframe(frame: Any) -> None:
+    """A TypeError unless frame is a geopandas.GeoDataFrame."""
+    if not (type(frame).__module__.startswith("geopandas") and hasattr(frame, "geometry")):
+        raise TypeError(
+            f"mfpipe.extrude takes a geopandas.GeoDataFrame, not {type(frame).__name__}"
+        )
+
+
+def frame_file(frame: Any) -> Path:
+    """The GeoPackage of a GeoDataFrame, its CRS kept (written on first use; the same frame,
+    the same file)."""
+    import shapely
+
+    _geodataframe(frame)
+    digest = hashlib.sha256(frame.crs.to_wkt().encode() if frame.crs is not None else b"")
+    digest.update(frame.drop(columns=frame.geometry.name).to_csv().encode())
+    digest.update(b"".join(shapely.to_wkb(frame.geometry.values, hex=False)))
+    path = _folder() / f"frame-{digest.hexdigest()[:16]}.gpkg"
+    if not path.exists():
+        written = path.with_suffix(".part.gpkg")
+        frame.to_file(written, driver="GPKG", engine="pyogrio")
+        written.replace(path)
+    return path
+
+
+def _mapping(frame: Any, value: Any, what: str) -> Any:
+    """A column name as the mapping of that field (colour: a colormap for numbers, one colour
+    per category otherwise); any other value (a number, a colour, a mapping) as it is."""
+    if not isinstance(value, str) or (what == "color" and value.startswith("#")):
+        return value
+    if value not in frame.columns:
+        columns = ", ".join(str(c) for c in frame.columns if c != frame.geometry.name)
+        raise PipelineError(SOURCE_FRAME, [f"{what}: no column {value!r}; the columns: {columns}"])
+    from pandas.api.types import is_numeric_dtype
+
+    if what == "color" and not is_numeric_dtype(frame[value].dtype):
+        return {"field": value, "colormap": "categorical"}
+    return {"field": value}
+
+
+def extrude(frame: Any, height: Any = 1.0, color: Any = (0.25, 0.5, 0.75), **options: Any) -> dict:
+    """An extrude layer of a geopandas.GeoDataFrame's polygons, for a pipeline's scene.layers:
+    its CRS is used as a file's (none: lon/lat). height and color: a column's name (a mapping
+    of it), a value, or a mapping dict; options: the layer's other fields (base, projection,
+    join, ...).
+
+    >>> layer = mfpipe.extrude(countries, height="pop_est", color="continent")  # doctest: +SKIP
+    >>> mfpipe.render({"scene": {"layers": [layer]}})  # doctest: +SKIP
+    """
+    path = frame_file(frame)
+    height, color = _mapping(frame, height, "height"), _mapping(frame, color, "color")
+    return {"type": "extrude", "path": str(path), "height": height, "color": color, **options}
