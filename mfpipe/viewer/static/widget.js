@@ -16,7 +16,8 @@ function render({ model, el }) {
   const status = document.createElement("span");
   status.className = "mfpipe-status";
   status.style.cssText = "position: absolute; left: 4px; bottom: 4px; padding: 1px 4px;" +
-    "font: 11px sans-serif; line-height: 1.3; color: #fff; background: rgba(0, 0, 0, 0.5)";
+    "font: 11px sans-serif; line-height: 1.3; color: #fff; background: rgba(0, 0, 0, 0.5);" +
+    "white-space: nowrap; pointer-events: none";  // over the image, never in a drag's way
   box.append(image, status);
   el.append(box);
 
