@@ -6,8 +6,10 @@ imports from another.
 
 from __future__ import annotations
 
+import contextlib
 import math
 import os
+from typing import Any
 
 import numpy as np
 import pytest
@@ -315,3 +317,10 @@ def quad_grid(nx: int = 5, ny: int = 4) -> np.ndarray:
             a, b, c, d = points[j, i], points[j, i + 1], points[j + 1, i + 1], points[j + 1, i]
             tris += [[a, b, c], [a, c, d]]
     return np.array(tris)
+
+
+def warns_if(expected: bool, match: str, category: type[Warning] = UserWarning) -> Any:
+    """pytest.warns of an mfpipe warning a test causes on purpose (a sub-pixel radius, one
+    frame planned), where the case causes it; elsewhere nothing is caught, so an unexpected
+    warning still shows."""
+    return pytest.warns(category, match=match) if expected else contextlib.nullcontext()

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import copy
 import math
+import warnings
 from typing import Any
 
 import numpy as np
@@ -61,13 +62,17 @@ class Renderers:
         return acted
 
     def preview_frame(self, data: dict[str, Any]) -> np.ndarray:
-        """Frame 1 of data at the preview size, (H, W, 4) linear RGBA."""
+        """Frame 1 of data at the preview size, (H, W, 4) linear RGBA. Its plan's warnings are
+        not shown: they repeat the full renderer's, or come of the reduced size itself (an
+        effect under a pixel there), which the pipeline did not ask for."""
         small = sized(data, preview_size(tuple(data["output"]["size"])))
-        if self.preview is None:
-            name = self.full.backend.name
-            self.preview = Renderer(small, [name], frames=self.frames, scene=self.full.scene)
-        else:
-            self.preview.update(small)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            if self.preview is None:
+                name = self.full.backend.name
+                self.preview = Renderer(small, [name], frames=self.frames, scene=self.full.scene)
+            else:
+                self.preview.update(small)
         self.preview.step(1)
         return self.preview.image()
 

@@ -38,6 +38,7 @@ from tests.helpers import (
     render_soup,
     require_available,
     unavailable,
+    warns_if,
 )
 
 pytestmark = [pytest.mark.gl, pytest.mark.warp]  # the reference backend and a candidate
@@ -180,7 +181,9 @@ def test_single_frame_coverage_depth_and_normals_agree(
 @pytest.mark.parametrize("stack", sorted(STACKS))
 def test_multi_frame_agrees(pair: Pair, small_pipeline: dict, stack: str) -> None:
     """The 32-frame MF of each effect stack agrees within the documented bounds."""
-    result = compare(stack_pipeline(small_pipeline, stack), pair.names, checkpoints=(1, None))
+    pipeline = stack_pipeline(small_pipeline, stack)
+    with warns_if(stack in STILL, "nothing varies per frame: planning n = 1"):
+        result = compare(pipeline, pair.names, checkpoints=(1, None))
     final = result.final[0]
     assert final.frames == (1 if stack in STILL else FRAMES)
     assert final.max_abs <= pair.tolerance.mf_max_abs, result.table()
@@ -235,7 +238,8 @@ def test_random_triangles_around_the_eye_agree(pair: Pair) -> None:
     rng = np.random.default_rng(11)
     corners = rng.uniform([-6.0, -4.0, -1.0], [6.0, 14.0, 4.0], (300, 1, 3))
     triangles = corners + rng.normal(0.0, 1.5, (300, 3, 3))
-    a, b = (render_soup(backend, triangles, LOW) for backend in pair.names)
+    with pytest.warns(UserWarning, match="may cut geometry in view"):  # the eye is among them
+        a, b = (render_soup(backend, triangles, LOW) for backend in pair.names)
     assert np.mean((a["depth"] > 0.0) != (b["depth"] > 0.0)) <= pair.tolerance.edge_share
     assert np.abs(a["depth"] - b["depth"]).max() <= pair.tolerance.depth
     assert np.mean(np.any(a["albedo"] != b["albedo"], axis=-1)) <= pair.tolerance.edge_share

@@ -16,7 +16,8 @@ from mfpipe_schemas import Pipeline
 from tests.helpers import boxes_pipeline
 
 STATUS = {s.name: s for s in plugins.status()}
-EFFECTS = [{"type": "antialiasing"}, {"type": "ssao", "samples_per_frame": 4},
+# SSAO's radius: a few pixels at 16 x 12 (the auto one is under a pixel there, a plan warning)
+EFFECTS = [{"type": "antialiasing"}, {"type": "ssao", "samples_per_frame": 4, "radius": 0.5},
            {"type": "soft_shadows", "map_size": 64}]
 
 

@@ -20,8 +20,10 @@ context = pytest.importorskip("mfpipe_moderngl.context")
 REASON = context.unavailable_reason()
 needs_egl = pytest.mark.skipif(REASON is not None, reason=f"moderngl unavailable: {REASON}")
 
+# SSAO's radius: a few pixels at 16 x 12 (the auto one is under a pixel there, a plan warning)
 ALL_EFFECTS = [{"type": "antialiasing"}, {"type": "depth_of_field"},
-               {"type": "ssao", "samples_per_frame": 5}, {"type": "soft_shadows", "map_size": 64}]
+               {"type": "ssao", "samples_per_frame": 5, "radius": 0.5},
+               {"type": "soft_shadows", "map_size": 64}]
 
 
 def _scene_and_plan(effects: list) -> tuple:

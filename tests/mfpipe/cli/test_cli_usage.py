@@ -85,11 +85,11 @@ def test_version_flag_and_module_entry_point() -> None:
 def test_closed_pipe_is_a_quiet_exit() -> None:
     """`mfpipe plan | head -1`: the reader closes the pipe before mfpipe writes; mfpipe exits
     with 128 + SIGPIPE and prints nothing (it printed "[Errno 32] Broken pipe")."""
-    child = subprocess.Popen(
+    with subprocess.Popen(
         [sys.executable, "-m", "mfpipe", "plan"], stdout=subprocess.PIPE, stderr=subprocess.PIPE
-    )
-    assert child.stdout is not None and child.stderr is not None
-    child.stdout.close()  # before the child has imported anything, let alone written
-    err = child.stderr.read().decode()
-    assert child.wait(timeout=120) == 141
+    ) as child:  # leaving closes its stderr too
+        assert child.stdout is not None and child.stderr is not None
+        child.stdout.close()  # before the child has imported anything, let alone written
+        err = child.stderr.read().decode()
+        assert child.wait(timeout=120) == 141
     assert err == ""

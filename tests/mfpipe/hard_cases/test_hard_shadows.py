@@ -20,7 +20,13 @@ import pytest
 import mfpipe
 from mfpipe.effects import soft_shadows as planner
 from mfpipe.srgb import srgb_to_linear
-from tests.helpers import box_occluded, boxes_pipeline, ground_hits, shading_uniform
+from tests.helpers import (
+    box_occluded,
+    boxes_pipeline,
+    ground_hits,
+    shading_uniform,
+    warns_if,
+)
 
 SIZE = (96, 72)
 GROUND = "#d0d0d0"
@@ -142,7 +148,8 @@ def test_shadows_match_the_ray_cast_light_with_its_bias(backend: str, case: str)
     """
     radius, scale, elevation = CASES[case]
     pipeline = shadow_pipeline(radius, scale, elevation)
-    result = shadow_frames(pipeline, backend)
+    with warns_if(case == "tiny-0.01deg", "penumbrae are at most .* hardly visible"):
+        result = shadow_frames(pipeline, backend)
     clear = result["clear"]
     wrong = int(np.sum(clear & (result["rendered"] != result["expected"])))
     shadowed = int(np.sum(clear & ~result["expected"]))

@@ -12,10 +12,12 @@ import numpy as np
 import pytest
 
 import mfpipe
-from tests.helpers import boxes_pipeline, ground_hits
+from tests.helpers import boxes_pipeline, ground_hits, warns_if
 
 SIZE = (64, 48)
 FRAMES = 4
+SUBPIXEL = "barely leave their own pixel"
+"""The plan's warning of a radius under a pixel on screen (the radii of 1e-3 and under here)."""
 SCENE = [
     {"x": 0, "y": 0, "width": 1, "depth": 1, "height": 1},
     {"x": 1.5, "y": 0.2, "width": 1, "depth": 1.5, "height": 0.3},
@@ -33,7 +35,6 @@ def ao_frames(pipeline: dict, backend: str) -> np.ndarray:
 
 
 @pytest.mark.parametrize("radius", [1e-30, 1e-12, 1e-3, 1.0, 1e3, 1e20])
-@pytest.mark.filterwarnings("ignore:overflow encountered in cast:RuntimeWarning")
 def test_ao_stays_in_the_unit_range_and_exact_in_its_limits(backend: str, radius: float) -> None:
     """min and max of ao over 4 IFs, bias 0, for radii from 1e-30 to 1e20 (scene: 2.5 units).
 
@@ -53,7 +54,9 @@ def test_ao_stays_in_the_unit_range_and_exact_in_its_limits(backend: str, radius
         frames=FRAMES,
         output={"size": list(SIZE)},
     )
-    ao = ao_frames(pipeline, backend)
+    overflow = warns_if(radius == 1e20, "overflow encountered in cast", RuntimeWarning)
+    with warns_if(radius <= 1e-3, SUBPIXEL), overflow:
+        ao = ao_frames(pipeline, backend)
     assert np.all(np.isfinite(ao))
     assert ao.min() >= 0.0 and ao.max() <= 1.0
     print(f"radius {radius:g}: ao in [{ao.min():.4f}, {ao.max():.4f}]")
@@ -83,7 +86,8 @@ def test_open_flat_ground_is_unoccluded_at_every_radius(backend: str, radius: fl
         frames=FRAMES,
         output={"size": list(SIZE)},
     )
-    ao = ao_frames(pipeline, backend)
+    with warns_if(radius <= 1e-3, SUBPIXEL):
+        ao = ao_frames(pipeline, backend)
     assert np.all(ao == 1.0)
 
 

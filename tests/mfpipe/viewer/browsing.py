@@ -57,11 +57,12 @@ def start_view(arguments: list[str]) -> tuple[subprocess.Popen, str]:
 
 
 def stop_view(process: subprocess.Popen) -> str:
-    """SIGINT to the server, which exits 0; the rest of what it printed."""
+    """SIGINT to the server, which exits 0; the rest of what it printed (its pipe closed)."""
     process.send_signal(signal.SIGINT)
     assert process.wait(timeout=60) == 0
     assert process.stderr is not None
-    return process.stderr.read()
+    with process.stderr:
+        return process.stderr.read()
 
 
 def wait_for(

@@ -20,6 +20,7 @@ import subprocess
 import sys
 import threading
 import time
+import warnings
 from collections.abc import Callable, Iterator
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
@@ -116,10 +117,16 @@ def probe_widget(backend: str) -> dict[str, Any]:
         fresh = render_thread().submit(lambda: mfpipe.render(PIPELINE, backend).image).result()
         done = {"frame": shown.frame, "bundle": shown._repr_mimebundle_()[0]}
         eye = shown.view.orbit.eye().tolist()
-        tell(shown, {"type": "orbit", "dx": 60.0, "dy": 0.0, "moving": True})
-        tell(shown, {"type": "ack"})
-        until(lambda: shown.meta["preview"], "preview frame")
-        moving = {"meta": dict(shown.meta), "eye": shown.view.orbit.eye().tolist()}
+        with warnings.catch_warnings(record=True) as caught:  # the render thread's too
+            warnings.simplefilter("always")
+            tell(shown, {"type": "orbit", "dx": 60.0, "dy": 0.0, "moving": True})
+            tell(shown, {"type": "ack"})
+            until(lambda: shown.meta["preview"], "preview frame")
+        moving = {
+            "meta": dict(shown.meta),
+            "eye": shown.view.orbit.eye().tolist(),
+            "warnings": [str(w.message) for w in caught],
+        }
         tell(shown, {"type": "rest"})
         rested = acknowledged_to_n(shown)[-1]
         told: list[dict[str, Any]] = []
@@ -250,12 +257,14 @@ def test_show_streams_frames_as_widget_state_to_frame_n(
 
 def test_front_end_messages_move_the_view(fresh: ProcessPoolExecutor, backend: str) -> None:
     """An orbit drag from the front end moves the camera and brings a preview frame at half
-    the size; its rest refines the new view to frame n at full size; a bad message is answered
-    with an error message naming the field, and the view goes on."""
+    the size, with no warning of the preview's plan; its rest refines the new view to frame n
+    at full size; a bad message is answered with an error message naming the field, and the
+    view goes on."""
     got = widget_run(fresh, backend)
     moving = got["moving"]
     assert moving["meta"]["preview"] and moving["meta"]["size"] == [32, 24]
     assert not np.allclose(moving["eye"], got["eye"])
+    assert moving["warnings"] == []  # its SSAO is under a pixel at half size: not told
     rested = got["rested"]
     assert (rested["frame"], rested["size"], rested["format"]) == (FRAMES, [64, 48], "png")
     assert rested["version"] > got["metas"][-1]["version"]
