@@ -16,7 +16,7 @@ import pytest
 
 from mfpipe import plugins
 from mfpipe.contract import Plan, PreparedScene
-from mfpipe.plan import make_plan
+from mfpipe.plan import make_plan, resolvable_frames
 from mfpipe.plugins.driver import Backend
 from mfpipe.prepare import face_normals
 from mfpipe_schemas import Pipeline
@@ -324,3 +324,16 @@ def warns_if(expected: bool, match: str, category: type[Warning] = UserWarning) 
     frame planned), where the case causes it; elsewhere nothing is caught, so an unexpected
     warning still shows."""
     return pytest.warns(category, match=match) if expected else contextlib.nullcontext()
+
+
+SUBPIXEL = "barely leave their own pixel"
+"""The plan's warning of an SSAO radius under a pixel on screen."""
+
+STALLS = "stops resolving a .* difference after about"
+"""The plan's warning of an accumulation format that rounds late frames away."""
+
+
+def stalls(accumulation: dict, frames: int) -> bool:
+    """Whether a plan of frames in the accumulation format warns that it stops resolving."""
+    limit = resolvable_frames(accumulation["format"], accumulation.get("rounding", "nearest"))
+    return limit is not None and frames > limit

@@ -13,7 +13,15 @@ import mfpipe
 from mfpipe import conventions as cv
 from mfpipe import plugins
 from mfpipe.srgb import srgb_to_linear
-from tests.helpers import boxes_pipeline, pixel_indices, polygon_coverage, window_points
+from tests.helpers import (
+    STALLS,
+    boxes_pipeline,
+    pixel_indices,
+    polygon_coverage,
+    stalls,
+    warns_if,
+    window_points,
+)
 
 GROUND = np.float32(srgb_to_linear((0.82, 0.82, 0.8)))
 """Linear albedo of the default ground plane."""
@@ -176,7 +184,6 @@ ALL_EFFECTS = [{"type": "antialiasing"}, {"type": "depth_of_field", "coc": 0.02}
 
 
 @pytest.mark.slow
-@pytest.mark.filterwarnings("ignore:.*stops resolving")
 def test_rgba8_accumulation_stops_improving_where_float_does_not(backend: str) -> None:
     """RMSE of the running multi-frame against an independent 512-frame rgba32f reference.
 
@@ -196,7 +203,8 @@ def test_rgba8_accumulation_stops_improving_where_float_does_not(backend: str) -
     errors: dict[str, dict[int, float]] = {}
     for fmt in ("rgba32f", "rgba8"):
         errors[fmt] = {}
-        with mfpipe.Renderer(pipeline(fmt, 256), backend=backend) as renderer:
+        stalled = warns_if(stalls({"format": fmt}, 256), STALLS)
+        with stalled, mfpipe.Renderer(pipeline(fmt, 256), backend=backend) as renderer:
             for stop in (32, 256):
                 renderer.step(stop - renderer.frame)
                 image = renderer.image()[..., :3]
@@ -251,7 +259,6 @@ def _require(backend: str, capability: str) -> None:
      {"format": "rgba8", "rounding": "stochastic", "seed": 3}],
     ids=["rgba32f", "rgba16f", "rgba8", "rgba8-stochastic"],
 )
-@pytest.mark.filterwarnings("ignore:.*stops resolving")
 def test_accumulation_stores_exactly_the_conventions_rounding(
     backend: str, accumulation: dict
 ) -> None:

@@ -22,7 +22,7 @@ from mfpipe.plan import (
 from mfpipe.prepare import prepare_scene
 from mfpipe.srgb import srgb_to_linear
 from mfpipe_schemas import Pipeline
-from tests.helpers import boxes_pipeline
+from tests.helpers import STALLS, SUBPIXEL, boxes_pipeline, stalls, warns_if
 
 LOW, HIGH = 0.5, 0.59
 """Linear levels of the low-contrast scenes: IF - acc never exceeds 0.09 (+ half a step)."""
@@ -196,7 +196,6 @@ def test_stochastic_rounding_removes_the_rgba8_bias(backend: str) -> None:
     ],
     ids=["rgba32f", "rgba16f", "rgba8", "rgba8-stochastic"],
 )
-@pytest.mark.filterwarnings("ignore:.*stops resolving")
 def test_constant_image_accumulates_to_itself_in_every_format(
     backend: str, accumulation: dict
 ) -> None:
@@ -219,7 +218,9 @@ def test_constant_image_accumulates_to_itself_in_every_format(
         output={"size": [4, 4]},
     )
     worst = 0.0
-    with mfpipe.Renderer(pipeline, backend=backend) as renderer:
+    stalled = warns_if(stalls(accumulation, 2048), STALLS)
+    subpixel = pytest.warns(UserWarning, match=SUBPIXEL)  # the radius is, on purpose
+    with stalled, subpixel, mfpipe.Renderer(pipeline, backend=backend) as renderer:
         assert renderer.frames == 2048
         renderer.step(1)
         image = renderer.image("frame")

@@ -130,7 +130,6 @@ def wrong_shares(angle: float, family: str, map_size: int, backend: str) -> dict
 @pytest.mark.parametrize("map_size", MAP_SIZES)
 @pytest.mark.parametrize("family", ["high", "grazing", "diagonal"])
 @pytest.mark.parametrize("angle", ANGLES)
-@pytest.mark.filterwarnings("ignore:nothing varies per frame")
 def test_walls_at_any_angle_neither_shadow_themselves_nor_leak(
     backend: str, angle: float, family: str, map_size: int
 ) -> None:

@@ -12,12 +12,10 @@ import numpy as np
 import pytest
 
 import mfpipe
-from tests.helpers import boxes_pipeline, ground_hits, warns_if
+from tests.helpers import SUBPIXEL, boxes_pipeline, ground_hits, warns_if
 
 SIZE = (64, 48)
 FRAMES = 4
-SUBPIXEL = "barely leave their own pixel"
-"""The plan's warning of a radius under a pixel on screen (the radii of 1e-3 and under here)."""
 SCENE = [
     {"x": 0, "y": 0, "width": 1, "depth": 1, "height": 1},
     {"x": 1.5, "y": 0.2, "width": 1, "depth": 1.5, "height": 0.3},
