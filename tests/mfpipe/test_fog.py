@@ -4,7 +4,6 @@ backends against the ray tracer, and the look over the city (far blocks fade to 
 from __future__ import annotations
 
 import math
-import warnings
 from pathlib import Path
 
 import numpy as np
@@ -39,9 +38,7 @@ def pipeline_of(*stack: dict, **scene: object) -> mfpipe.Pipeline:
 
 
 def plan_of(pipeline: mfpipe.Pipeline):
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        return make_plan(pipeline, prepare_scene(pipeline.scene))
+    return make_plan(pipeline, prepare_scene(pipeline.scene))
 
 
 def test_factor_keeps_the_colour_before_start_and_falls_exponentially_beyond() -> None:

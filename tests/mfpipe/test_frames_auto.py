@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import json
 import re
-import warnings
 
 import numpy as np
 import pytest
@@ -132,9 +131,7 @@ def test_auto_is_planned_for_the_cap_with_progressive_kernels_and_a_note() -> No
     data = pipeline(max_frames=128)
     data["effects"][0]["kernel"] = {"type": "grid", "seed": 3}
     loaded = mfpipe.load(data)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        plan = make_plan(loaded, prepare_scene(loaded.scene))
+    plan = make_plan(loaded, prepare_scene(loaded.scene))
     kind, order = AUTO_KERNEL["type"], AUTO_KERNEL["order"]
     offsets = 2.0 * square_kernel(kind, 128, 3, order, 0) / np.array(loaded.output.size)
     np.testing.assert_allclose(plan.samples["clip_offset"], offsets, rtol=0, atol=1e-15)

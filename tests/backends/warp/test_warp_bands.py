@@ -11,7 +11,6 @@ visibility buffer and depth map as the one-thread-per-piece kernel that CUDA run
 from __future__ import annotations
 
 import os
-import warnings
 from itertools import pairwise
 from pathlib import Path
 
@@ -39,9 +38,7 @@ def render(threads: int, bands: int, monkeypatch: pytest.MonkeyPatch) -> dict[st
     monkeypatch.setattr(os, "sched_getaffinity", lambda pid: set(range(threads)), raising=False)
     monkeypatch.setattr(raster, "BANDS_PER_WORKER", bands)
     pipeline = mfpipe.load(ROOT / "mfpipe" / "default.yaml")
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        renderer = mfpipe.Renderer(pipeline, "warp", frames=FRAMES, size=SIZE)
+    renderer = mfpipe.Renderer(pipeline, "warp", frames=FRAMES, size=SIZE)
     with renderer:
         assert renderer.backend.launcher.workers == min(threads, context.MAX_WORKERS)
         renderer.run()
@@ -67,9 +64,7 @@ def test_band_loop_fills_what_a_thread_per_piece_fills(depth_only: bool) -> None
     from mfpipe_warp import raster
 
     pipeline = mfpipe.load(ROOT / "mfpipe" / "default.yaml")
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        renderer = mfpipe.Renderer(pipeline, "warp", frames=FRAMES, size=SIZE)
+    renderer = mfpipe.Renderer(pipeline, "warp", frames=FRAMES, size=SIZE)
     with renderer:
         renderer.step(1)
         passes = renderer.backend.passes

@@ -171,8 +171,7 @@ def test_the_legend_and_plan_list_the_boxes_categories(
 def one_line_error(spec: dict, base: Path | None = None) -> tuple[str, tuple | None]:
     """The one line a bad boxes layer gives (a pipeline error: its line after the heading), and
     the layer field a SceneError is about."""
-    with pytest.raises((PipelineError, SceneError)) as info, warnings.catch_warnings():
-        warnings.simplefilter("ignore", DataWarning)
+    with pytest.raises((PipelineError, SceneError)) as info:
         pipeline = boxes_pipeline([])
         pipeline["scene"]["layers"][0] = {"type": "boxes"} | spec
         build_layer(validate(pipeline, base_dir=base).scene.layers[0])

@@ -347,8 +347,7 @@ def test_voronoi_boundary_from_a_file_keeps_holes_and_islands(tmp_path: Path) ->
 def one_line_error(spec: dict, base: Path) -> str:
     """The one line that the error of validating and building the layer adds to its heading
     (a pipeline error is '<source>: invalid pipeline' and a line per problem)."""
-    with pytest.raises((PipelineError, SceneError)) as info, warnings.catch_warnings():
-        warnings.simplefilter("ignore", DataWarning)
+    with pytest.raises((PipelineError, SceneError)) as info:
         validated = validate(small_pipeline(spec), base_dir=base)
         build_layers(validated.scene.layers)
     lines = str(info.value).strip().splitlines()

@@ -2,13 +2,11 @@
 
 from __future__ import annotations
 
-import warnings
 from pathlib import Path
 
 import pytest
 
 from mfpipe import SceneError
-from mfpipe.sources import DataWarning
 from tests.mfpipe.sources.building import (
     GEOJSON,
     build,
@@ -20,8 +18,7 @@ from tests.mfpipe.sources.building import (
 
 def field_of(spec: dict, base: Path) -> tuple[tuple, str]:
     """The field and message of the SceneError that building the layer spec raises."""
-    with pytest.raises(SceneError) as info, warnings.catch_warnings():
-        warnings.simplefilter("ignore", DataWarning)
+    with pytest.raises(SceneError) as info:
         build(spec, base)
     return info.value.field, str(info.value)
 
