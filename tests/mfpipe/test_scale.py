@@ -24,7 +24,7 @@ from mfpipe.scale import (
 )
 from mfpipe.sources import DataWarning
 from mfpipe_schemas import Pipeline
-from tests.helpers import shading_uniform
+from tests.helpers import shading_uniform, warns_if
 
 POINTS = {"x": [0.0, 3.0, 1.0, 4.0, 2.0, 0.5], "y": [0.0, 0.5, 2.0, 2.5, 1.2, 3.0]}
 VALUES = [1.0, 4.0, 2.0, 8.0, 3.0, 5.0]
@@ -58,11 +58,9 @@ def voronoi_pipeline(scale: float, height: dict | None = None, **top: object) ->
 
 
 def plan_of(data: dict):
-    """The plan of a pipeline dict (warnings kept out of the way)."""
+    """The plan of a pipeline dict."""
     pipeline = Pipeline.model_validate(data)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        return make_plan(pipeline, prepare_scene(pipeline.scene))
+    return make_plan(pipeline, prepare_scene(pipeline.scene))
 
 
 def test_a_scene_at_scale_1_and_1e4_renders_alike_with_defaults(backend: str) -> None:
@@ -109,9 +107,7 @@ def test_given_numbers_keep_their_meaning() -> None:
     f32 = np.float32
     assert (ssao["radius2"].value, ssao["bias"].value) == (float(f32(0.7 * 0.7)), float(f32(0.02)))
     assert "ssao radius" not in plan.scene["auto"]
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        lo, hi = prepare_scene(Pipeline.model_validate(data).scene).bounds
+    lo, hi = prepare_scene(Pipeline.model_validate(data).scene).bounds
     radius = 0.5 * float(np.linalg.norm(hi - lo))
     assert shading_uniform(plan, "shadow_bias") == 0.15 / (2.0 * radius) + SHADOW_ROUNDING
     assert plan.scene["extent"]["z"] == pytest.approx([0.0, 2.0])
@@ -203,10 +199,8 @@ def window(plan, points: np.ndarray) -> np.ndarray:
 def plate_and_scene(data: dict):
     """The plan and the prepared scene of a pipeline dict, and the ground plate's corners."""
     pipeline = Pipeline.model_validate(data)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        scene = prepare_scene(pipeline.scene)
-        plan = make_plan(pipeline, scene)
+    scene = prepare_scene(pipeline.scene)
+    plan = make_plan(pipeline, scene)
     lo, hi = scene.bounds
     plate = np.array([[x, y, lo[2]] for x in (lo[0], hi[0]) for y in (lo[1], hi[1])])
     return plan, scene, plate
@@ -258,9 +252,7 @@ def test_frame_fill_that_cannot_cover_the_image_is_a_clear_error() -> None:
     """A corner ray above the horizon can never meet the plate: one line naming the field."""
     data = map_pipeline(frame="fill", elevation=5.0, fov=60.0)
     pipeline = Pipeline.model_validate(data)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        scene = prepare_scene(pipeline.scene)
+    scene = prepare_scene(pipeline.scene)
     with pytest.raises(mfpipe.errors.SceneError, match="frame: fill: the image's corners look"):
         make_plan(pipeline, scene)
 
@@ -347,8 +339,8 @@ def test_a_maps_lonlat_bounds_leave_out_the_widest_gap(lons, west, east) -> None
     pipeline = Pipeline.model_validate(
         {"scene": {"layers": [{"type": "voronoi", "points": points}]}}
     )
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
+    world = west == (-180, -180)  # one azimuthal projection of the world distorts it
+    with warns_if(world, "distorts shapes by up to", DataWarning):
         got_west, south, got_east, north = prepare_scene(pipeline.scene).lonlat_bounds
     assert west[0] <= got_west <= west[1] and east[0] <= got_east <= east[1]
     assert south < 50.0 and north > lats[-1]

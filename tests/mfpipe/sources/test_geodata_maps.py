@@ -49,9 +49,7 @@ def polygon_boxes(spec: dict) -> tuple[np.ndarray, np.ndarray, object]:
     layer, (P,) the feature each belongs to, and the scene's CRS."""
     extrusion = read_extrusion(layer(spec))
     crs = scene_crs([extrusion.request])
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", DataWarning)
-        placed = project(extrusion.polygons.geometries, LONLAT, crs, "test")
+    placed = project(extrusion.polygons.geometries, LONLAT, crs, "test")
     parts, owner = shapely.get_parts(placed, return_index=True)
     return shapely.bounds(parts), owner, crs
 
@@ -273,8 +271,7 @@ def test_pacific_airports_make_one_map_across_the_antimeridian() -> None:
     """The airports example (134.5°E across ±180° to 130°W, its boundary split at ±180°): one
     map of about 9 000 km, not the world's 34 000, and no face wider than a tenth of it."""
     model = load(Path(__file__).parents[3] / "examples" / "airports.yaml").scene.layers[0]
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", DataWarning)
+    with pytest.warns(DataWarning, match="3 of 290 values of 'state' are missing"):
         tri = build_layer(model)
     low, high = span(tri)
     assert tri.objects == 290 and 8000e3 < high[0] - low[0] < 10000e3

@@ -6,7 +6,6 @@ its centre."""
 from __future__ import annotations
 
 import csv
-import warnings
 from pathlib import Path
 
 import numpy as np
@@ -52,8 +51,8 @@ def test_us_map_draws_at_least_fifty_distinct_category_colours(backend: str) -> 
     """At 960x540 each of the 51 states with cells (50 and DC) covers pixels in its own colour,
     the legend's: 51 distinct category colours; only the states without a cell have none."""
     pipeline = mfpipe.load(EXAMPLE)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", DataWarning)
+    outside = pytest.warns(DataWarning, match="77 of 3376 points have no cell")
+    with outside, pytest.warns(DataWarning, match="12 of 3376 values of 'state' are missing"):
         result = mfpipe.render(flat(pipeline), backend)
     (layer,) = keys_of(pipeline)
     assert len(layer.color.swatches) == 56 and layer.color.other is None
