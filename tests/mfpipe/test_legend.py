@@ -4,9 +4,9 @@ on the mapping's range), output.legend in the file (the render's pixels kept), t
 
 from __future__ import annotations
 
+import contextlib
 import itertools
 import json
-import warnings
 from pathlib import Path
 
 import numpy as np
@@ -21,6 +21,7 @@ from mfpipe.cli import main
 from mfpipe.imageio import read_image
 from mfpipe.prepare import prepare_scene
 from mfpipe.render_file import legend_path, render_to_file
+from mfpipe.sources import DataWarning
 from mfpipe.sources.colormaps import CATEGORICAL, default_palette, sample
 from mfpipe.sources.keys import CategoricalKey, ContinuousKey, HeightKey, LayerKeys, Swatch
 from mfpipe.srgb import srgb_to_linear
@@ -69,10 +70,15 @@ def fifty_categories(**output: object) -> mfpipe_schemas.Pipeline:
     )
 
 
-def keys_of(pipeline: mfpipe_schemas.Pipeline) -> tuple:
-    """The legend keys scene preparation gives (data notes silenced)."""
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
+FLAT = "the heights look flat"
+"""The data note of fifty_categories' cells, flat on purpose (their heights carry the size)."""
+
+
+def keys_of(pipeline: mfpipe_schemas.Pipeline, *notes: str) -> tuple:
+    """The legend keys scene preparation gives, asserting the data notes it gives (matches)."""
+    with contextlib.ExitStack() as expected:
+        for note in notes:
+            expected.enter_context(pytest.warns(DataWarning, match=note))
         return prepare_scene(pipeline.scene).keys
 
 
@@ -109,10 +115,9 @@ def test_fifty_category_map_renders_fifty_distinct_colours_and_lists_fifty_label
     """Each of the 50 cells is drawn in its own colour, the prepared one: the image has 50
     colour clusters of cell pixels; the legend lists the 50 labels."""
     pipeline = fifty_categories()
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
+    with pytest.warns(DataWarning, match=FLAT):
         result = mfpipe.render(pipeline, backend)
-    (layer,) = keys_of(pipeline)
+    (layer,) = keys_of(pipeline, FLAT)
     expected = srgb_to_linear(np.array([s.srgb for s in layer.color.swatches]))
     pixels = result.image[..., :3].reshape(-1, 3)
     nearest = np.linalg.norm(pixels[:, None] - expected[None], axis=2)
@@ -122,7 +127,7 @@ def test_fifty_category_map_renders_fifty_distinct_colours_and_lists_fifty_label
     assert len({s.label for s in layer.color.swatches}) == 50
     assert layer.color.other is None
     assert json.loads(result.metadata()["legend"]) == legend.describe([layer])
-    fig = legend_panel.figure(keys_of(pipeline), "right", (480, 360))
+    fig = legend_panel.figure(keys_of(pipeline, FLAT), "right", (480, 360))
     texts = {t.get_text() for t in fig.texts}
     assert {f"district {k:02d} (1)" for k in range(50)} <= texts
 
@@ -130,7 +135,7 @@ def test_fifty_category_map_renders_fifty_distinct_colours_and_lists_fifty_label
 @pytest.mark.parametrize(("where", "size"), [("right", (640, 360)), ("bottom", (640, 360))])
 def test_fifty_labels_do_not_overlap_and_fit_the_panel(where: str, size: tuple) -> None:
     """Laid out in several columns, no two texts of the panel overlap, and all lie inside."""
-    fig = legend_panel.figure(keys_of(fifty_categories()), where, size)
+    fig = legend_panel.figure(keys_of(fifty_categories(), FLAT), where, size)
     renderer = fig.canvas.get_renderer()
     boxes = [t.get_window_extent(renderer) for t in fig.texts]
     assert len(boxes) > 50
@@ -139,7 +144,7 @@ def test_fifty_labels_do_not_overlap_and_fit_the_panel(where: str, size: tuple) 
     width, height = fig.canvas.get_width_height()
     assert all(b.x0 >= 0 and b.y0 >= 0 and b.x1 <= width and b.y1 <= height for b in boxes)
     assert (height if where == "right" else width) == (size[1] if where == "right" else size[0])
-    keys = keys_of(fifty_categories())
+    keys = keys_of(fifty_categories(), FLAT)
     first, again = (legend_panel.panel(keys, where, size) for _ in range(2))
     assert np.array_equal(first, again)  # the same legend, the same pixels
 
@@ -153,8 +158,9 @@ def test_other_and_missing_are_their_own_entries() -> None:
 
     labels = [f"c{k:02d}" for k in range(12)] + ["c00", None, None]
     spec = ColorMapping(field="kind", colormap="categorical", palette="tab10")
-    with warnings.catch_warnings(), recorded() as keys:
-        warnings.simplefilter("ignore")
+    missing = pytest.warns(DataWarning, match="2 of 15 values of 'kind' are missing")
+    other = pytest.warns(DataWarning, match="'kind' has 12 categories, the palette colours 10")
+    with missing, other, recorded() as keys:
         colors(spec, Table("test", {"kind": labels}, len(labels)))
     (key,) = keys
     assert len(key.swatches) == 10 and key.swatches[0].label == "c00"
@@ -203,7 +209,8 @@ def _layer(key: ContinuousKey) -> object:
 
 def test_prepared_keys_hold_the_domains_the_mapping_used() -> None:
     """The voronoi example's keys: the price range and living space domain of its data."""
-    (layer,) = keys_of(mfpipe.load(Path(__file__).parents[2] / "examples" / "voronoi.yaml"))
+    example = mfpipe.load(Path(__file__).parents[2] / "examples" / "voronoi.yaml")
+    (layer,) = keys_of(example, "8 of 400 values of 'price' are missing")
     assert layer.color.range == (124000.0, 1045000.0) and layer.color.missing.count == 8
     assert layer.height.domain == (28.0, 182.0) and layer.height.range == (20.0, 260.0)
 
@@ -241,8 +248,7 @@ def test_legend_right_keeps_the_render_and_the_legend_reads_back(
     """output.legend: right widens the file by the panel; the rendered part is bit-identical
     to legend: none, the panel is the drawn one (linear in EXR); metadata holds the legend."""
     plain, wide = tmp_path / f"none{suffix}", tmp_path / f"right{suffix}"
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
+    with pytest.warns(DataWarning, match=FLAT):
         assert render_to_file(fifty_categories(), plain, backend).complete
         pipeline = fifty_categories(legend="right")
         assert render_to_file(pipeline, wide, backend).complete
@@ -251,11 +257,11 @@ def test_legend_right_keeps_the_render_and_the_legend_reads_back(
     height, width = image.shape[:2]
     assert composed.shape[0] == height and composed.shape[1] > width
     assert np.array_equal(composed[:, :width], image)
-    drawn = legend_panel.panel(keys_of(pipeline), "right", (width, height))
+    drawn = legend_panel.panel(keys_of(pipeline, FLAT), "right", (width, height))
     stored = composed[:, width:, :3]
     expected = srgb_to_linear(drawn) if suffix == ".exr" else drawn
     assert np.allclose(stored, expected, atol=1e-5 if suffix == ".exr" else 0.5 / 255)
-    described = legend.describe(keys_of(pipeline))
+    described = legend.describe(keys_of(pipeline, FLAT))
     assert json.loads(meta["legend"]) == json.loads(composed_meta["legend"]) == described
 
 
@@ -264,8 +270,7 @@ def test_legend_bottom_and_file(tmp_path: Path) -> None:
     """bottom adds rows under the image; file leaves the image as it is and writes
     NAME.legend.png with the panel."""
     bottom, side = tmp_path / "bottom.png", tmp_path / "side.png"
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
+    with pytest.warns(DataWarning, match=FLAT):
         render_to_file(fifty_categories(legend="bottom"), bottom, "warp")
         render_to_file(fifty_categories(legend="file"), side, "warp")
     image = read_image(side)[0]
@@ -281,12 +286,10 @@ def test_plan_lists_the_legend(capsys: pytest.CaptureFixture) -> None:
     """`mfpipe plan` prints the legend section: fields, categories with hex colours, heights;
     --json has it under "legend"."""
     example = str(Path(__file__).parents[2] / "examples" / "montreal.yaml")
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        assert main(["plan", example]) == 0
-        text = capsys.readouterr().out
-        assert main(["plan", example, "--json"]) == 0
-        summary = json.loads(capsys.readouterr().out)
+    assert main(["plan", example]) == 0
+    text = capsys.readouterr().out
+    assert main(["plan", example, "--json"]) == 0
+    summary = json.loads(capsys.readouterr().out)
     assert "legend:\n  layer 0 (extrude) colour: 'winner', categorical, 3 colours" in text
     assert "#4e79a7      29  Coderre" in text
     assert "height: 'total', linear, 0 .. 11,050 -> 0 .. 6,000 world units" in text
