@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import dataclasses
 import os
-import warnings
 from typing import NamedTuple
 
 import numpy as np
@@ -156,10 +155,7 @@ def stack_pipeline(small_pipeline: dict, stack: str, **extra: object) -> dict:
 
 def first_frame(pipeline: dict, backend: str) -> dict[str, np.ndarray]:
     """Depth, normal and the IF of frame 0 on one backend."""
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        renderer = mfpipe.Renderer(pipeline, backend=backend)
-    with renderer:
+    with mfpipe.Renderer(pipeline, backend=backend) as renderer:
         renderer.step(1)
         return {what: renderer.image(what) for what in ("depth", "normal", "frame")}
 
@@ -170,7 +166,8 @@ def test_single_frame_coverage_depth_and_normals_agree(
 ) -> None:
     """IF 0: the same pixels covered (but for a few edge pixels), the same depth and normals."""
     pipeline = stack_pipeline(small_pipeline, stack)
-    a, b = (first_frame(pipeline, name) for name in pair.names)
+    with warns_if(stack in STILL, "nothing varies per frame: planning n = 1"):
+        a, b = (first_frame(pipeline, name) for name in pair.names)
     covered_a, covered_b = a["depth"] > 0.0, b["depth"] > 0.0
     assert np.mean(covered_a != covered_b) <= pair.tolerance.edge_share
     common = covered_a & covered_b

@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import importlib
 import re
-import warnings
 
 import pytest
 
@@ -15,7 +14,7 @@ from mfpipe.contract import Plan, Term
 from mfpipe.errors import BackendUnavailable
 from mfpipe.plan import make_plan
 from mfpipe.prepare import prepare_scene
-from tests.helpers import TWO_BOXES, boxes_pipeline
+from tests.helpers import TWO_BOXES, boxes_pipeline, warns_if
 
 
 def planned_terms() -> list[tuple[Plan, Term]]:
@@ -25,8 +24,7 @@ def planned_terms() -> list[tuple[Plan, Term]]:
         data = boxes_pipeline(TWO_BOXES, effects=[{"type": rule.type}], frames=4,
                               scene={"light": {"angular_radius": 2}})
         pipeline = mfpipe.load(data)
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
+        with warns_if(rule.type == "fog", "nothing varies per frame"):  # fog alone is still
             plan = make_plan(pipeline, prepare_scene(pipeline.scene))
         found += [(plan, term) for term in plan.terms]
     return found

@@ -11,7 +11,6 @@ after frame 0) and a restart must give the same bytes, in every buffer read back
 
 from __future__ import annotations
 
-import warnings
 from pathlib import Path
 
 import pytest
@@ -19,7 +18,7 @@ import pytest
 import mfpipe
 from mfpipe_moderngl import backend as moderngl_backend
 from mfpipe_moderngl.context import FRAMEBUFFER_FETCH
-from tests.helpers import require_available
+from tests.helpers import require_available, warns_if
 
 ROOT = Path(__file__).parents[3]
 SIZE, FRAMES = (48, 32), 5
@@ -55,8 +54,7 @@ def render(
     again after a restart, with framebuffer fetch on (where the driver has it) or forced off."""
     if not fetch:
         monkeypatch.setattr(moderngl_backend, "has_framebuffer_fetch", lambda ctx: False)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
+    with warns_if(stack == "none", "nothing varies per frame: planning n = 1"):  # no effect
         renderer = mfpipe.Renderer(pipeline(accumulation, stack), "moderngl", frames=FRAMES,
                                    size=SIZE)
     with renderer:
@@ -99,10 +97,8 @@ def test_shading_in_place_gives_the_same_bytes(stack: str, monkeypatch: pytest.M
 
 def test_in_place_makes_one_target_where_the_driver_fetches() -> None:
     """One target (and one residual) with framebuffer fetch, the pair without it."""
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        renderer = mfpipe.Renderer(pipeline(ACCUMULATIONS["rgba32f"]), "moderngl",
-                                   frames=FRAMES, size=SIZE)
+    renderer = mfpipe.Renderer(pipeline(ACCUMULATIONS["rgba32f"]), "moderngl",
+                               frames=FRAMES, size=SIZE)
     with renderer:
         accumulate = renderer.backend.passes["accumulate"]
         expected = 1 if has_fetch(renderer) else 2
