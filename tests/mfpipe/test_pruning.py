@@ -4,7 +4,7 @@ same pipeline with the effect simulated; effects below what the output can show 
 
 from __future__ import annotations
 
-import warnings
+import re
 
 import numpy as np
 import pytest
@@ -44,9 +44,7 @@ def pipeline_of(effect_changes: dict, light: dict, frames: int = 6) -> dict:
 
 def plan_of(data: dict) -> Plan:
     pipeline = mfpipe.load(data)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        return make_plan(pipeline, prepare_scene(pipeline.scene))
+    return make_plan(pipeline, prepare_scene(pipeline.scene))
 
 
 def own_passes(kind: str) -> set[str]:
@@ -88,7 +86,8 @@ def test_pruned_image_equals_the_simulated_one(
 def test_pruning_the_only_varying_effect_plans_one_frame() -> None:
     """SSAO alone at intensity 0 varies nothing: n = 1, with both notes."""
     data = boxes_pipeline(BOXES, effects=[{"type": "ssao", "intensity": 0}], frames=16)
-    plan = plan_of(data)
+    with pytest.warns(UserWarning, match="nothing varies per frame"):
+        plan = plan_of(data)
     assert plan.frames == 1 and [p.name for p in plan.passes] == ["geometry", "shade", "accumulate"]
     assert any("ssao is not simulated" in n for n in plan.notes)
     assert any("nothing varies per frame" in n for n in plan.notes)
@@ -106,7 +105,8 @@ def test_an_effect_below_the_output_is_simulated_with_a_note(kind: str) -> None:
     """Under a tenth of a pixel of blur (a pixel of SSAO radius) still plans the effect, and
     says so; the effects at their usual strength say nothing of the kind."""
     changes, light, note = BELOW[kind]
-    plan = plan_of(pipeline_of(changes, light))
+    with pytest.warns(UserWarning, match=re.escape(note)):  # shown as well as noted
+        plan = plan_of(pipeline_of(changes, light))
     assert set(effects.BY_TYPE[kind].inputs) <= plan.varying
     assert any(n.startswith(note) for n in plan.notes)
     assert not any(n.startswith(note) for n in plan_of(pipeline_of({}, {})).notes)
