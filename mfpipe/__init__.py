@@ -21,6 +21,7 @@ except PackageNotFoundError:  # imported from a source tree that was never insta
 
 if TYPE_CHECKING:
     from mfpipe.api import Progress, Result, progressive, render
+    from mfpipe.in_memory import extrude
     from mfpipe.loader import load
     from mfpipe.scheduler import Renderer
     from mfpipe.srgb import to_srgb
@@ -31,6 +32,7 @@ LAZY = {
     "Result": "mfpipe.api",
     "progressive": "mfpipe.api",
     "render": "mfpipe.api",
+    "extrude": "mfpipe.in_memory",
     "load": "mfpipe.loader",
     "Renderer": "mfpipe.scheduler",
     "to_srgb": "mfpipe.srgb",
@@ -40,11 +42,11 @@ LAZY = {
 
 
 def __getattr__(name: str) -> object:
-    """A name of LAZY, imported from its module on first use (mfpipe.show needs the viewer
+    """A name of LAZY, imported from its module on first use (mfpipe.show needs the notebook
     extra)."""
     if name not in LAZY:
         raise AttributeError(f"module 'mfpipe' has no attribute {name!r}")
-    with needs("viewer", f"mfpipe.{name}"):
+    with needs("notebook" if name == "show" else "viewer", f"mfpipe.{name}"):
         value = getattr(import_module(LAZY[name]), name)
     globals()[name] = value  # found directly from now on
     return value
@@ -64,6 +66,7 @@ __all__ = [
     "Result",
     "SceneError",
     "__version__",
+    "extrude",
     "load",
     "progressive",
     "render",

@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import dataclasses
 import os
-import warnings
 from typing import NamedTuple
 
 import numpy as np
@@ -38,6 +37,7 @@ from tests.helpers import (
     render_soup,
     require_available,
     unavailable,
+    warns_if,
 )
 
 pytestmark = [pytest.mark.gl, pytest.mark.warp]  # the reference backend and a candidate
@@ -155,10 +155,7 @@ def stack_pipeline(small_pipeline: dict, stack: str, **extra: object) -> dict:
 
 def first_frame(pipeline: dict, backend: str) -> dict[str, np.ndarray]:
     """Depth, normal and the IF of frame 0 on one backend."""
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        renderer = mfpipe.Renderer(pipeline, backend=backend)
-    with renderer:
+    with mfpipe.Renderer(pipeline, backend=backend) as renderer:
         renderer.step(1)
         return {what: renderer.image(what) for what in ("depth", "normal", "frame")}
 
@@ -169,7 +166,8 @@ def test_single_frame_coverage_depth_and_normals_agree(
 ) -> None:
     """IF 0: the same pixels covered (but for a few edge pixels), the same depth and normals."""
     pipeline = stack_pipeline(small_pipeline, stack)
-    a, b = (first_frame(pipeline, name) for name in pair.names)
+    with warns_if(stack in STILL, "nothing varies per frame: planning n = 1"):
+        a, b = (first_frame(pipeline, name) for name in pair.names)
     covered_a, covered_b = a["depth"] > 0.0, b["depth"] > 0.0
     assert np.mean(covered_a != covered_b) <= pair.tolerance.edge_share
     common = covered_a & covered_b
@@ -180,7 +178,9 @@ def test_single_frame_coverage_depth_and_normals_agree(
 @pytest.mark.parametrize("stack", sorted(STACKS))
 def test_multi_frame_agrees(pair: Pair, small_pipeline: dict, stack: str) -> None:
     """The 32-frame MF of each effect stack agrees within the documented bounds."""
-    result = compare(stack_pipeline(small_pipeline, stack), pair.names, checkpoints=(1, None))
+    pipeline = stack_pipeline(small_pipeline, stack)
+    with warns_if(stack in STILL, "nothing varies per frame: planning n = 1"):
+        result = compare(pipeline, pair.names, checkpoints=(1, None))
     final = result.final[0]
     assert final.frames == (1 if stack in STILL else FRAMES)
     assert final.max_abs <= pair.tolerance.mf_max_abs, result.table()
@@ -235,7 +235,8 @@ def test_random_triangles_around_the_eye_agree(pair: Pair) -> None:
     rng = np.random.default_rng(11)
     corners = rng.uniform([-6.0, -4.0, -1.0], [6.0, 14.0, 4.0], (300, 1, 3))
     triangles = corners + rng.normal(0.0, 1.5, (300, 3, 3))
-    a, b = (render_soup(backend, triangles, LOW) for backend in pair.names)
+    with pytest.warns(UserWarning, match="may cut geometry in view"):  # the eye is among them
+        a, b = (render_soup(backend, triangles, LOW) for backend in pair.names)
     assert np.mean((a["depth"] > 0.0) != (b["depth"] > 0.0)) <= pair.tolerance.edge_share
     assert np.abs(a["depth"] - b["depth"]).max() <= pair.tolerance.depth
     assert np.mean(np.any(a["albedo"] != b["albedo"], axis=-1)) <= pair.tolerance.edge_share
