@@ -3,7 +3,7 @@ stack renders to the committed hashes on each backend (tests/backends/image_hash
 
 A change that is meant to move pixels records new hashes, and its commit says why:
 `python -m tests.backends.test_image_hashes` (from the repository's root) rewrites the file for the
-backends and devices of this machine.
+backends and devices of this machine, and prints each case that moved (moved_cases).
 """
 
 from __future__ import annotations
@@ -106,11 +106,35 @@ def test_image_is_byte_identical_to_the_recorded_one(case: str, backend: str) ->
     assert image_hash(case, backend) == recorded[key][case]
 
 
-if __name__ == "__main__":
-    table = json.loads(HASHES.read_text()) if HASHES.exists() else {}
+def moved_cases(old: dict[str, dict[str, str]], new: dict[str, dict[str, str]]) -> list[str]:
+    """One line per case whose hash a regeneration changed, added or dropped, per device key:
+    what the commit that records new hashes must explain."""
+    lines = []
+    for key in sorted(new):
+        before, after = old.get(key, {}), new[key]
+        for case in sorted(set(before) | set(after)):
+            if case not in before:
+                lines.append(f"{key}: {case} new")
+            elif case not in after:
+                lines.append(f"{key}: {case} gone")
+            elif before[case] != after[case]:
+                lines.append(f"{key}: {case} moved")
+    return lines
+
+
+def regenerate() -> None:
+    """Rewrite the hash file for this machine's available backends, printing what moved."""
+    old = json.loads(HASHES.read_text()) if HASHES.exists() else {}
+    table = {key: dict(cases) for key, cases in old.items()}
     for state in plugins.status():
         if state.available:
             key = device_key(state.name)
             table[key] = {case: image_hash(case, state.name) for case in CASES}
             print(f"{key}: {len(CASES)} hashes", file=sys.stderr)
     HASHES.write_text(json.dumps(table, indent=2, sort_keys=True) + "\n")
+    lines = moved_cases(old, table)
+    print("\n".join(lines) if lines else "no case moved", file=sys.stderr)
+
+
+if __name__ == "__main__":
+    regenerate()
