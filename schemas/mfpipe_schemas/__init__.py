@@ -1,7 +1,7 @@
 """Pydantic models of an mfpipe pipeline: pure data, strict, with units in every field's docs."""
 
 from mfpipe_schemas.effects import SSAO, AntiAliasing, DepthOfField, Effect, SoftShadows
-from mfpipe_schemas.kernel import Kernel, SpiralKernel
+from mfpipe_schemas.kernel import CameraKernel, Kernel, SpiralKernel
 from mfpipe_schemas.layers import Box, BoxColumns, BoxesLayer, Layer, MeshLayer
 from mfpipe_schemas.pipeline import Accumulation, Agreement, Output, Pipeline
 from mfpipe_schemas.scene import Camera, Ground, Light, Scene
@@ -15,6 +15,7 @@ __all__ = [
     "BoxColumns",
     "BoxesLayer",
     "Camera",
+    "CameraKernel",
     "DepthOfField",
     "Effect",
     "Ground",

@@ -7,7 +7,7 @@ from typing import Annotated, Literal
 from pydantic import Field
 
 from mfpipe_schemas.common import Colour, Strict
-from mfpipe_schemas.kernel import Kernel, SpiralKernel
+from mfpipe_schemas.kernel import CameraKernel, Kernel, SpiralKernel
 
 
 class AntiAliasing(Strict):
@@ -15,8 +15,9 @@ class AntiAliasing(Strict):
 
     type: Literal["antialiasing"] = "antialiasing"
     enabled: bool = Field(True, description="False keeps the entry but plans no jitter.")
-    kernel: Kernel = Field(
-        default_factory=Kernel, description="Offsets in [-0.5, 0.5]^2 pixels, one per frame."
+    kernel: CameraKernel = Field(
+        default_factory=CameraKernel,
+        description="Offsets in [-0.5, 0.5]^2 pixels, one per frame.",
     )
 
 
@@ -36,8 +37,8 @@ class DepthOfField(Strict):
         description="Circle-of-confusion factor (dimensionless): lens radius divided by the focal "
         "distance. 0 disables the effect.",
     )
-    kernel: Kernel = Field(
-        default_factory=Kernel, description="Lens positions on the unit disc, one per frame."
+    kernel: CameraKernel = Field(
+        default_factory=CameraKernel, description="Lens positions on the unit disc, one per frame."
     )
 
 

@@ -17,12 +17,28 @@ KernelOrder = Literal["shuffled", "centre_first", "generated"]
 class Kernel(Strict):
     """A 2D point set with one sample per intermediate frame (square for AA, disc otherwise)."""
 
-    type: KernelType = Field("poisson", description="Point set: shuffled Poisson disk by default.")
+    type: KernelType = Field(
+        "poisson",
+        description="Point set: shuffled Poisson disk by default (soft shadows; anti-aliasing "
+        "and depth of field default to golden_angle).",
+    )
     seed: int = Field(0, ge=0, description="Seed of the generator; same seed, same samples.")
     order: KernelOrder = Field(
         "shuffled",
         description="Sample order: shuffled (every prefix a random subset), centre_first "
         "(early frames near the centre: sharp first, then softening) or as generated.",
+    )
+
+
+class CameraKernel(Kernel):
+    """The kernel of the camera's jitters (anti-aliasing's sub-pixel offsets, depth of field's
+    lens positions): golden_angle by default, the best of the compared kernels at 64 frames
+    against the ray-traced references (benchmarks/kernel_defaults.py)."""
+
+    type: KernelType = Field(
+        "golden_angle",
+        description="Point set: golden_angle by default (the R2 lattice on the square, the "
+        "Vogel spiral on the disc).",
     )
 
 

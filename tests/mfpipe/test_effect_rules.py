@@ -70,24 +70,24 @@ EDGE = {
 }
 """Small pipelines for each branch a rule takes (still effects, n = 1, orders and seeds)."""
 OLD_PLANS = {
-    "example:airports": "b82c9924c2ddbddf",
-    "example:bench_large": "5a7cf4a062dd8258",
-    "example:bench_medium": "509088a9054ef64f",
-    "example:bench_small": "532a67fd070a2a7d",
-    "example:montreal": "074bd0536c115dbb",
-    "example:montreal_legend": "074bd0536c115dbb",
-    "example:software_map": "d34c338f8e213089",
-    "example:us_airports": "e40f769a556aac8b",
-    "example:voronoi": "5f9f6dc9a3ee8ace",
-    "example:world": "52d286775b4fc115",
+    "example:airports": "0580d02dc09db2ce",
+    "example:bench_large": "bc1501ce360133ac",
+    "example:bench_medium": "1c0a8c37d0e6f91e",
+    "example:bench_small": "b685ee89dc9187bf",
+    "example:montreal": "813256d8541e37f5",
+    "example:montreal_legend": "813256d8541e37f5",
+    "example:software_map": "7eb2cc3589ecaf3c",
+    "example:us_airports": "8698a15afee4f111",
+    "example:voronoi": "7284d66e093fe2a8",
+    "example:world": "ffe9f4209b3e84a3",
     "edge:nothing": "3671ba3f5c4beaab",
     "edge:coc_zero": "3abf653f7546826c",
-    "edge:hard_light": "413aa4496478ae79",
+    "edge:hard_light": "d6e4fac19b79f7e6",
     "edge:ssao_sequential_seeded": "8422121a169ea65b",
     "edge:kernels": "080c9ef3684caa35",
     "edge:one_frame": "d0cd12be72413305",
-    "edge:rgba8": "5538fc437e3893c0",
-    "edge:disabled": "8f4e44ff6faf7bb8",
+    "edge:rgba8": "3e5d5d78f6b60c1b",
+    "edge:disabled": "cc6de47e60ebe30f",
 }
 """digest() of each case's plan as planned by make_plan's isinstance chain (commit a792171), on
 this machine, then with the kernels centred and Poisson thrown on the torus (48de32b), the
@@ -97,8 +97,10 @@ and with lines counting an unterminated last line: the .cpg and .prj files are d
 and the named streams and typed uniforms of the contributions (issue 24; every stream, uniform
 and summary value equal to those before under the new names, checked by translating the names),
 and the shadow map's sub-texel offsets (map_jitter: every case with soft shadows but
-edge:hard_light, which turns them off); `python -m tests.mfpipe.test_effect_rules` prints the
-current ones."""
+edge:hard_light, which turns them off), and anti-aliasing's and depth of field's default kernel
+golden_angle (issue 26: every case with either but edge:kernels, which names its kernels,
+edge:coc_zero, without a lens, and edge:one_frame, whose one sample is the origin);
+`python -m tests.mfpipe.test_effect_rules` prints the current ones."""
 
 
 def edge_pipeline(name: str) -> dict:

@@ -10,6 +10,7 @@ import pytest
 from mfpipe import load, references
 from mfpipe.accuracy import OFF, REFERENCE_FACTOR, accuracy, plan_jobs, stacks
 from mfpipe.accuracy.report import Report
+from mfpipe_schemas import AntiAliasing
 from tests.mfpipe.accuracy.helpers import EFFECTS, pick, pipeline
 
 SMALL = {"size": [32, 24], "path": "x.png"}
@@ -67,7 +68,8 @@ def test_identical_jobs_run_once_and_keep_their_labels(study: Report) -> None:
     """The settings as written appear in the kernel and the format sweep: they ran once, and
     both sweeps have the same rows under their own labels, with one timing."""
     assert study.meta["ran"] < study.meta["jobs"]
-    as_written = pick(study.rows, stack="all", sweep="kernel", setting="poisson", mode="own")
+    kernel = AntiAliasing().kernel.type  # the stack's kernel as written: AA's default
+    as_written = pick(study.rows, stack="all", sweep="kernel", setting=kernel, mode="own")
     again = pick(study.rows, stack="all", sweep="format", setting="rgba32f nearest", mode="own")
     strip = ("sweep", "setting")
     assert as_written and [{k: v for k, v in r.items() if k not in strip} for r in as_written] == [
