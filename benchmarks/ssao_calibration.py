@@ -1,13 +1,13 @@
 """Converged SSAO against ray-traced ambient occlusion of the same radius, on the default city.
 
 ``python -m benchmarks.ssao_calibration --size 480x270 --frames 256`` prints, for the SSAO of
-the default pipeline (auto radius, its intensity) and of the schema's defaults, on the default
-city with ambient light only: the mean LDR-FLIP of the converged ao (the mean of the frames'
-ao buffers, as grey images) against mfpipe.raytrace.ambient_occlusion of the same radius, the
-mean ao difference (SSAO minus ray-traced, all surfaces, walls, and roofs and ground), and
-their correlation. Screen space sees only the nearest surface of each pixel inside the frame:
-the far side of an occluder (the back of the building across the street from a wall) and
-anything off screen never occlude, so walls stay brighter than their ray-traced occlusion.
+the default pipeline (auto radius, intensity 1, 8 directions a frame) on the default city with
+ambient light only: the mean LDR-FLIP of the converged ao (the mean of the frames' ao buffers,
+as grey images) against mfpipe.raytrace.ambient_occlusion of the same radius, the mean ao
+difference (SSAO minus ray-traced, all surfaces, walls, and roofs and ground), and their
+correlation. Screen space sees only the nearest surface of each pixel inside the frame: what
+it hides (the back of a building, the street behind it) counts as solid for the radius behind
+the visible surface, and what lies off screen never occludes.
 """
 
 from __future__ import annotations
@@ -67,10 +67,7 @@ def main() -> None:
     args = parser.parse_args()
     size = tuple(int(v) for v in args.size.split("x"))
     entry = next(e for e in default_pipeline().effects if e.type == "ssao")
-    settings = {
-        "default pipeline": {"intensity": entry.intensity, "samples_per_frame": 8},
-        "schema defaults": {},
-    }
+    settings = {"default pipeline": {"intensity": entry.intensity, "samples_per_frame": 8}}
     for name, ssao in settings.items():
         pipeline = ambient_city(size, ssao, args.frames)
         for backend in args.backends.split(","):

@@ -54,8 +54,8 @@ from __future__ import annotations
 import numpy as np
 import numpy.typing as npt
 
-SSAO_EPSILON = 1e-4
-"""Regulariser of the SSAO distance term, as a share of radius^2 (keeps v.v + eps > 0)."""
+SSAO_STEPS = 4
+"""Points along each SSAO direction, at (k + 0.5) / SSAO_STEPS of the radius."""
 
 
 def normalize(v: npt.ArrayLike) -> np.ndarray:
@@ -190,94 +190,140 @@ def noise_unit(x: np.ndarray, y: np.ndarray, frame: int, seed: int) -> np.ndarra
     return (noise_u32(x, y, frame, seed) >> np.uint32(8)).astype(np.float32) / np.float32(1 << 24)
 
 
-def ssao_rotation(x: np.ndarray, y: np.ndarray) -> np.ndarray:
-    """Per-pixel spiral rotation (radians) of Alchemy AO: ``((3x ^ (y + x*y)) * 10) mod 360``°."""
+def ssao_degree(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """Per-pixel rotation of the spiral, whole degrees: ``((3x ^ (y + x*y)) * 10) mod 360``."""
     with np.errstate(over="ignore"):
         xu, yu = np.asarray(x, np.uint32), np.asarray(y, np.uint32)
         h = ((np.uint32(3) * xu) ^ (yu + xu * yu)) * np.uint32(10)
-    return (h % np.uint32(360)).astype(np.float32) * np.float32(np.pi / 180.0)
+    return (h % np.uint32(360)).astype(np.int64)
 
 
 SSAO_DEGREES = np.arange(360, dtype=np.float32) * np.float32(np.pi / 180.0)
-"""The 360 values of ssao_rotation, in radians (float32)."""
+"""The 360 rotations of ssao_degree, in radians (float32)."""
 
 
-def ssao_directions(samples: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """cos and sin of angle_j + k degrees for every sample j and degree k, (m, 360) float32,
-    computed as ssao_reference computes them: the per-frame tables of the backends (the
-    rotation takes only 360 values)."""
-    phi = samples[:, :1].astype(np.float32) + SSAO_DEGREES[None, :]
-    return np.cos(phi), np.sin(phi)
+def ssao_directions(samples: np.ndarray) -> np.ndarray:
+    """(m, 360, 3) float32 tangent-frame directions (rho cos phi, rho sin phi, sqrt(1 - alpha))
+    of each sample j = (angle, alpha) rotated by k degrees, phi = angle + k degrees and
+    rho = sqrt(alpha): Malley's method lifts a point uniform on the unit disc to a
+    cosine-distributed direction, the weighting of ray-traced ambient occlusion. The per-frame
+    tables of the backends (the rotation takes only 360 values)."""
+    f = np.float32
+    phi = samples[:, :1].astype(f) + SSAO_DEGREES[None, :]
+    alpha = samples[:, 1:2].astype(f)
+    rho = np.sqrt(alpha)
+    table = np.empty((len(samples), 360, 3), f)
+    table[..., 0], table[..., 1] = rho * np.cos(phi), rho * np.sin(phi)
+    table[..., 2] = np.sqrt(np.maximum(f(1.0) - alpha, f(0.0)))
+    return table
 
 
 def ssao_uniforms(
     view: np.ndarray, proj_scale: float, radius: float, bias: float, intensity: float
 ) -> dict[str, object]:
-    """The per-frame SSAO values of the backends, float32 numbers as Python floats: view_z
-    (row 2 of the view matrix: d = -(view_z . [C, 1])), radius_scale (radius * proj_scale:
-    r_px = radius_scale / d), radius2, epsilon2 (SSAO_EPSILON * radius^2), bias, intensity."""
+    """The per-frame SSAO values of the backends, float32 numbers as Python floats: view_x,
+    view_y, view_z (rows 0 to 2 of the view matrix), proj_scale, step_length (radius / SSAO_STEPS:
+    the points along a direction lie at (k + 0.5) step_length), radius, bias, intensity."""
     f32 = np.float32
+    rows = {f"view_{axis}": tuple(view[k].astype(f32).tolist()) for k, axis in enumerate("xyz")}
     return {
-        "view_z": tuple(view[2].astype(f32).tolist()),
-        "radius_scale": float(f32(radius * proj_scale)),
-        "radius2": float(f32(radius * radius)),
-        "epsilon2": float(f32(SSAO_EPSILON * radius * radius)),
+        **rows,
+        "proj_scale": float(f32(proj_scale)),
+        "step_length": float(f32(radius / SSAO_STEPS)),
+        "radius": float(f32(radius)),
         "bias": float(f32(bias)),
         "intensity": float(f32(intensity)),
     }
+
+
+def _row(row: np.ndarray, p: np.ndarray) -> np.ndarray:
+    """``((r0 p.x + r1 p.y) + r2 p.z) + r3`` of a matrix row over points (float32)."""
+    return ((row[0] * p[..., 0] + row[1] * p[..., 1]) + row[2] * p[..., 2]) + row[3]
+
+
+def _dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``(a.x b.x + a.y b.y) + a.z b.z`` over the last axis (float32)."""
+    return (a[..., 0] * b[..., 0] + a[..., 1] * b[..., 1]) + a[..., 2] * b[..., 2]
+
+
+def ssao_tangents(n: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The SSAO tangent frame of unit normals n (float32): ``t1 = normalize(e x n)``, e the z
+    axis where |n.z| < 0.9, else the x axis (written out: (-n.y, n.x, 0) or (0, -n.z, n.y));
+    ``t2 = n x t1``."""
+    f = np.float32
+    nx, ny, nz = n[..., 0], n[..., 1], n[..., 2]
+    side = np.abs(nz) < f(0.9)
+    e = np.stack([np.where(side, -ny, f(0)), np.where(side, nx, -nz), np.where(side, f(0), ny)], -1)
+    t1 = e / np.sqrt(_dot(e, e))[..., None]
+    t2 = np.stack(
+        [ny * t1[..., 2] - nz * t1[..., 1], nz * t1[..., 0] - nx * t1[..., 2],
+         nx * t1[..., 1] - ny * t1[..., 0]], -1)  # fmt: skip
+    return t1.astype(f), t2.astype(f)
+
+
+def _screen(u: dict, p: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Window x and y of points relative to the centre (``proj_scale * v / d``) and view depth d."""
+    f = np.float32
+    d = -_row(np.asarray(u["view_z"], f), p)
+    scale = f(u["proj_scale"])
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        sx = scale * _row(np.asarray(u["view_x"], f), p) / d
+        sy = scale * _row(np.asarray(u["view_y"], f), p) / d
+    return sx, sy, d
 
 
 def ssao_reference(
     position: np.ndarray,
     normal: np.ndarray,
     covered: np.ndarray,
-    view_depth: np.ndarray,
     samples: np.ndarray,
-    radius: float,
-    bias: float,
-    intensity: float,
-    proj_scale: float,
+    uniforms: dict,
 ) -> np.ndarray:
-    """Ambient obscurance of every pixel, the formula both backends implement.
+    """Ambient occlusion of every pixel over this frame's samples, the formula both backends
+    implement (uniforms: ssao_uniforms' values).
 
-    For pixel (x, y) with world position C, unit normal n and view depth d > 0, and each sample
-    j of this frame (angle a_j, alpha_j):
-
-    * screen radius ``r_px = radius * proj_scale / d`` (proj_scale = H / (2 tan(fov / 2)));
-    * ``phi = a_j + rotation(x, y)``; sample pixel ``(x, y) + floor(alpha_j * r_px * (cos phi,
-      sin phi) + 0.5)`` in window coordinates (y up); samples off screen or on background add 0;
-    * ``v = Q - C`` (Q the sample's world position);
-      ``o_j = max(1 - v.v / radius^2, 0)^3 * max(v.n - bias, 0) / sqrt(v.v + eps * radius^2)``,
-      and ``o_j = 0`` exactly where ``v.n - bias <= 0`` or ``v.v >= radius^2`` (the term's value
-      there, without evaluating 0 / 0 when radius^2 underflows in float32: radius < 1e-19);
-    * ``ao = clamp(1 - intensity * sum_j o_j / m, 0, 1)``; background pixels get ao = 1.
-
-    Arrays are window-ordered (row 0 at the bottom), float32; returns (H, W) float32.
+    For pixel (x, y) with world position C, unit normal n and tangents t1, t2 (ssao_tangents):
+    sample j's direction is ``w = (a t1 + b t2) + c n`` with (a, b, c) = ssao_directions at
+    ssao_degree(x, y); the points ``X_k = C + ((k + 0.5) step) w``, k < SSAO_STEPS, march along
+    w to the radius. X_k is occluded when it lies in front of the eye (d_X > 0), its pixel
+    ``(x, y) + floor((s(X_k) - s(C)) + 0.5)`` (s: window position relative to the centre) is
+    on screen and covered with surface point Q, and ``(k + 0.5) step c > bias`` (X_k rises
+    above the bias), ``d_Q < d_X`` (Q hides X), ``d_X - d_Q < radius`` (X lies less than the
+    radius behind that surface) and ``(Q - C).n > bias``. Direction j is blocked when any X_k
+    is; ``ao = clamp(1 - (intensity * blocked) / m, 0, 1)``, background pixels 1: with
+    intensity 1 the share of cosine-weighted directions open within the radius, what
+    mfpipe.raytrace.ambient_occlusion computes by rays. Arrays are window-ordered (row 0 at the
+    bottom), float32; returns (H, W) float32.
     """
+    f = np.float32
     h, w = covered.shape
     ys, xs = np.mgrid[0:h, 0:w]
-    rotation = ssao_rotation(xs, ys)
-    r_px = np.float32(radius * proj_scale) / np.maximum(view_depth, np.float32(1e-30))
-    total = np.zeros((h, w), np.float32)
-    r2 = np.float32(radius * radius)
-    for angle, alpha in samples.astype(np.float32):
-        phi = np.float32(angle) + rotation
-        sx = xs + np.floor(alpha * r_px * np.cos(phi) + np.float32(0.5)).astype(np.int64)
-        sy = ys + np.floor(alpha * r_px * np.sin(phi) + np.float32(0.5)).astype(np.int64)
-        inside = (sx >= 0) & (sx < w) & (sy >= 0) & (sy < h)
-        sxc, syc = np.clip(sx, 0, w - 1), np.clip(sy, 0, h - 1)
-        valid = inside & covered[syc, sxc]
-        v = position[syc, sxc] - position
-        vv = np.sum(v * v, axis=-1)
-        vn = np.sum(v * normal, axis=-1)
-        falloff = np.maximum(np.float32(1.0) - vv / r2, np.float32(0.0)) ** 3
-        above = vn - np.float32(bias)
-        valid &= (above > 0) & (vv < r2)
-        with np.errstate(invalid="ignore", divide="ignore"):
-            term = falloff * above / np.sqrt(vv + SSAO_EPSILON * r2)
-        total += np.where(valid, term, np.float32(0.0))
-    ao = np.clip(np.float32(1.0) - np.float32(intensity) * total / len(samples), 0.0, 1.0)
-    return np.where(covered, ao, np.float32(1.0)).astype(np.float32)
+    table = ssao_directions(samples)[:, ssao_degree(xs, ys)]
+    with np.errstate(invalid="ignore", divide="ignore"):  # background pixels have n = 0
+        t1, t2 = ssao_tangents(normal)
+    cx, cy, _ = _screen(uniforms, position)
+    depth = -_row(np.asarray(uniforms["view_z"], f), position)
+    blocked = np.zeros((h, w), f)
+    for a, b, c in (table[j].transpose(2, 0, 1)[..., None] for j in range(len(samples))):
+        direction = (a * t1 + b * t2) + c * normal
+        hit = np.zeros((h, w), bool)
+        for k in range(SSAO_STEPS):
+            t = (f(k) + f(0.5)) * f(uniforms["step_length"])
+            point = position + t * direction
+            sx, sy, d = _screen(uniforms, point)
+            qx = xs + np.floor((sx - cx) + f(0.5))
+            qy = ys + np.floor((sy - cy) + f(0.5))
+            inside = (d > 0) & (qx >= 0) & (qx < w) & (qy >= 0) & (qy < h)
+            qxi = np.where(inside, qx, 0).astype(np.int64)
+            qyi = np.where(inside, qy, 0).astype(np.int64)
+            dq = depth[qyi, qxi]
+            above = _dot(position[qyi, qxi] - position, normal)
+            bias = f(uniforms["bias"])
+            high = (t * c[..., 0] > bias) & (above > bias)
+            hit |= high & inside & covered[qyi, qxi] & (dq < d) & (d - dq < f(uniforms["radius"]))
+        blocked += hit
+    ao = np.clip(f(1.0) - (f(uniforms["intensity"]) * blocked) / f(len(samples)), 0.0, 1.0)
+    return np.where(covered, ao, f(1.0)).astype(f)
 
 
 def quantize(values: np.ndarray, fmt: str) -> np.ndarray:

@@ -19,7 +19,6 @@ effects:
   - type: depth_of_field
     coc: 0.006
   - type: ssao                # radius auto: 4 % of the city's 300 m diagonal (12 m)
-    intensity: 4
     samples_per_frame: 8
   - type: soft_shadows
     map_size: 2048

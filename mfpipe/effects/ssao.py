@@ -1,7 +1,11 @@
-"""SSAO: Alchemy ambient obscurance with the paper's interleaved spiral, one slice per frame.
+"""SSAO: ambient occlusion of a world-space radius from the G-buffer, one spiral slice a frame.
 
-The spiral of m * n samples is split so that frame i takes S_i = {s(j*n + i) : j < m} (every
-frame gets near, middle and far samples); the ssao pass reads the G-buffer, shading reads ao.
+The spiral of m * n samples is split so that frame i takes S_i = {s(j*n + i) : j < m}; each
+sample (angle, alpha) is a cosine-distributed hemisphere direction (Malley's method, see
+mfpipe.conventions.ssao_directions) marched to the radius against the depth buffer, so the
+converged ao is the share of open directions that ray-traced ambient occlusion of the same
+radius measures, up to what screen space cannot see. The ssao pass reads the G-buffer, shading
+reads ao.
 """
 
 from __future__ import annotations
@@ -48,14 +52,14 @@ def prefix_order(effect: SSAO, n: int) -> np.ndarray:
 class SSAORule(EffectRule):
     schema = SSAO
     inputs = ("ssao",)
-    traced_truth = "bias"  # world-space obscurance sees occluders off screen and hidden ones
+    traced_truth = "bias"  # rays see occluders off screen and hidden ones
     passes_after = (
         Pass(
             "ssao",
             ("ssao",),
             ("geometry",),
             ("ao",),
-            "ambient obscurance with the frame's spiral slice",
+            "ambient occlusion of the frame's spiral directions",
             fill={"ao": 1.0},
         ),
     )
@@ -68,7 +72,7 @@ class SSAORule(EffectRule):
 
     def streams(self, effect: SSAO, ctx: Context) -> tuple[Stream, ...]:
         """ssao, the frame's m spiral samples (angle radians, alpha in (0, 1)); still: alpha 0,
-        which samples the pixel itself and obscures nothing."""
+        the normal's direction."""
         still = np.zeros((effect.samples_per_frame, 2))
         return (Stream("ssao", still, "spiral samples (angle, alpha) of the frame"),)
 
@@ -104,10 +108,12 @@ class SSAORule(EffectRule):
         return Contribution(passes={"ssao": uniforms}, terms=(term,), auto=auto)
 
     def no_op(self, effect: SSAO, pipeline: Pipeline) -> str | None:
-        """ao = clamp(1 - intensity * sum_j o_j / m, 0, 1) multiplies the ambient term only, and
-        o_j = 0 unless v.n > bias with |v| < radius: each case below gives ao * ambient exactly
-        as without SSAO (ao = 1, or ambient = 0). An auto bias is under its radius; a given bias
-        with an auto radius is not compared here (the radius needs the scene)."""
+        """ao = clamp(1 - intensity * blocked / m, 0, 1) multiplies the ambient term only, and a
+        point along a direction occludes only where it rises more than bias above the tangent
+        plane, which no point within the radius does when bias >= radius: each case below
+        gives ao * ambient exactly as without SSAO (ao = 1, or ambient = 0). An auto bias is
+        under its radius; a given bias with an auto radius is not compared here (the radius
+        needs the scene)."""
         if effect.intensity == 0.0:
             return "its intensity is 0, so ao = 1 everywhere"
         if pipeline.scene.light.ambient == 0.0:
@@ -121,8 +127,8 @@ class SSAORule(EffectRule):
         return None
 
     def traced(self, effect: SSAO, ctx: Context) -> dict[str, Any]:
-        """World-space obscurance with its radius, bias (auto ones resolved as above) and
-        intensity."""
+        """Ambient occlusion by rays with its radius, bias (auto ones resolved as above) and
+        intensity: the share of cosine-weighted directions blocked within the radius."""
         radius, bias = radius_and_bias(effect, ctx.scene)
         return {"occlusion": (radius, bias, effect.intensity)}
 

@@ -10,31 +10,16 @@ Monte Carlo integration over one warp BVH (``wp.Mesh``, cpu device):
 * soft shadows: the visibility of the light's disc (directions axis + tan(angular radius) *
   a point uniform on the unit disc, as the soft-shadows rule jitters the light); a light of
   radius 0 gives the hard shadow;
-* SSAO: world-space ambient obscurance. With P a surface point, n its normal and, for each
-  direction w of the hemisphere over n, Q(w) the first surface point along the ray from P
-  (v = Q - P),
-
-      A(P) = (1/pi) * integral over the hemisphere of term(v(w)) dw,
-      term(v) = max(1 - v.v / r^2, 0)^3 * max(v.n - bias, 0) / sqrt(v.v + eps r^2)
-
-  (term = 0 where nothing lies within the radius r along w), ao = clamp(1 - intensity A, 0, 1):
-  the radius, falloff, bias, eps and intensity of mfpipe.conventions.ssao_reference. Since
-  term is the falloff times about cos(w, n), A is the cosine-weighted obscurance (Zhukov et
-  al.; the integral Alchemy AO, McGuire et al. 2011, the SSAO the paper uses, derives its sum
-  from): 1 where every direction is blocked right at P, 0 on open ground, the same scale as
-  the SSAO sum (1 when every sample lies on an occluder along n). It is what SSAO would give
-  if its samples covered the hemisphere by solid angle and saw all geometry. Its screen-space
-  sum falls short of A in two ways, which are SSAO's error and what this reference shows:
-  the depth buffer hides what blocks P (geometry behind the visible layer or off screen), and
-  the samples are spread over the screen disc by distance (alpha uniform along the spiral
-  radius) and weighted by cos, not by solid angle, so occluders next to P (a wall at its
-  foot) count for their small screen area rather than their large solid angle: at the foot
-  of a wall in full view, 1 - ao is about 0.11 from converged SSAO and 0.32 from A (radius
-  1, intensity 1). The kernel estimates A with cosine-distributed directions.
-
-* plain ambient occlusion of a radius (mfpipe.raytrace.ambient_occlusion, the binary model):
-  ``ao = 1 - (1/pi) * integral of V_r(w) cos(w, n) dw``, V_r = 1 where a surface lies within
-  the radius along w, on an ambient-only white scene: what calibrated SSAO aims at.
+* SSAO: ambient occlusion of its radius,
+  ``ao = clamp(1 - intensity * (1/pi) * integral over the hemisphere of V_r(w) cos(w, n) dw, 0,
+  1)``, V_r(w) = 1 where the ray from P along w meets a surface within the radius r more than
+  bias above P's tangent plane: the cosine-weighted share of blocked directions, estimated
+  with cosine-distributed rays. SSAO estimates the same integral with the same weighting
+  (cosine-distributed directions marched against the depth buffer, see
+  mfpipe.conventions.ssao_reference); it falls short where the depth buffer hides what blocks
+  P (geometry behind the visible layer or off screen), which this reference shows.
+  mfpipe.raytrace.ambient_occlusion is the same model on an ambient-only white scene: the
+  image is ao itself.
 
 * a distance blend (depth cueing): each hit's colour blended towards a colour by a factor of
   its distance from the eye, the factor tabulated from the effect rule's formula.

@@ -3,7 +3,7 @@
 ``ao(P) = 1 - (1/pi) * integral over the hemisphere over n of V_r(w) cos(w, n) dw``, with
 V_r(w) = 1 where the ray from P along w meets a surface within the radius r (and the hit lies
 more than bias above P's tangent plane), else 0: the cosine-weighted share of open sky within
-r. It is the ray tracer's kernel with binary occlusion, on an ambient-only white scene (light
+r. It is the ray tracer's occlusion (SSAO's model), on an ambient-only white scene (light
 intensity 0, ambient 1, every face white), so the image is ao itself; pixels of the background
 get 1. Rays through pixel centres (no anti-aliasing), float64 set-up, float32 rays.
 """
@@ -38,7 +38,6 @@ def ambient_occlusion(
         ambient=1.0,
         intensity=0.0,
         occlusion=(float(radius), float(bias), 1.0),
-        binary_occlusion=True,
         background=np.ones(3),
     )
     settings = Settings(rays=1, light_samples=1, ao_samples=ao_samples)

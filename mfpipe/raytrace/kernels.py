@@ -67,15 +67,12 @@ class Light:
 
 @wp.struct
 class Occlusion:
-    """World-space obscurance: on or off, radius, bias, intensity, regulariser eps * radius^2,
-    and binary (1: the share of the cosine-weighted hemisphere blocked within the radius)."""
+    """Ambient occlusion of a radius: on or off, radius, bias, intensity."""
 
     enabled: int
-    binary: int
     radius: float
     bias: float
     intensity: float
-    epsilon2: float
 
 
 @wp.struct
@@ -185,9 +182,9 @@ def obscurance(
     s: wp.vec2,
     offset: float,
 ) -> float:
-    """Mean of term(v) / (n . w) over cosine-distributed directions w: the estimate of
-    (1/pi) * integral over the hemisphere of term(v(w)) dw (see the mfpipe.raytrace docstring);
-    binary: term(v) = n . w where v.n > bias within the radius (plain ambient occlusion)."""
+    """The share of cosine-distributed directions w whose ray meets a surface within the radius
+    more than bias above p's tangent plane: the estimate of (1/pi) * integral over the
+    hemisphere of V_r(w) cos(w, n) dw (see the mfpipe.raytrace docstring)."""
     b1 = tangent(n)
     b2 = wp.cross(n, b1)
     start = p + n * offset
@@ -204,11 +201,8 @@ def obscurance(
                 v = start + w * hit.t - p
                 vv = wp.dot(v, v)
                 above = wp.dot(v, n) - occ.bias
-                if above > 0.0 and vv < r2 and occ.binary != 0:
+                if above > 0.0 and vv < r2:
                     total += 1.0
-                elif above > 0.0 and vv < r2:
-                    falloff = wp.pow(1.0 - vv / r2, 3.0)
-                    total += falloff * above / wp.sqrt(vv + occ.epsilon2) / wp.dot(w, n)
     return total / float(table.shape[0])
 
 
@@ -307,7 +301,7 @@ def occlusion(
     s: wp.vec2,
     offset: float,
 ) -> float:
-    """The ambient factor at p: 1 - intensity x obscurance, clamped to [0, 1] (1 without it)."""
+    """The ambient factor at p: 1 - intensity x occlusion, clamped to [0, 1] (1 without it)."""
     if occ.enabled == 0:
         return 1.0
     return wp.clamp(1.0 - occ.intensity * obscurance(mesh, p, n, occ, table, s, offset), 0.0, 1.0)

@@ -51,10 +51,7 @@ class Model:
     ambient: float = 0.0
     intensity: float = 0.0
     occlusion: tuple[float, float, float] | None = None
-    """(radius, bias, intensity) of world-space obscurance, None without it."""
-    binary_occlusion: bool = False
-    """Plain ambient occlusion (a direction blocked within the radius counts 1) instead of
-    SSAO's falloff and cosine term (mfpipe.raytrace.ambient_occlusion)."""
+    """(radius, bias, intensity) of ambient occlusion, None without it."""
     blend: DistanceBlend | None = None
     background: np.ndarray = None  # type: ignore[assignment]
 

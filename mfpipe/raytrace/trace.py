@@ -70,9 +70,7 @@ def _structs(wp, m: Model) -> tuple:
     occ = kernels.Occlusion()
     radius, bias, intensity = m.occlusion or (1.0, 0.0, 0.0)
     occ.enabled = int(m.occlusion is not None)
-    occ.binary = int(m.binary_occlusion)
     occ.radius, occ.bias, occ.intensity = float(radius), float(bias), float(intensity)
-    occ.epsilon2 = float(cv.SSAO_EPSILON * radius * radius)
     return cam, light, occ
 
 

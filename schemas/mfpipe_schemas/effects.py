@@ -42,23 +42,30 @@ class DepthOfField(Strict):
 
 
 class SSAO(Strict):
-    """Alchemy / scalable ambient obscurance with the paper's interleaved spiral kernel."""
+    """Screen-space ambient occlusion of a world-space radius with the paper's interleaved
+    spiral kernel: converged, the share of cosine-weighted directions open within the radius."""
 
     type: Literal["ssao"] = "ssao"
     enabled: bool = Field(True, description="False keeps the entry but plans no SSAO pass.")
     radius: Annotated[float, Field(gt=0.0)] | Literal["auto"] = Field(
         "auto",
-        description="World-space radius of the obscurance hemisphere, world units; auto: 4 % "
-        "of the scene scale (the horizontal diagonal of the data, mfpipe.scale).",
+        description="World-space radius of the occlusion hemisphere, world units: a direction "
+        "is blocked by a surface nearer than this; auto: 4 % of the scene scale (the "
+        "horizontal diagonal of the data, mfpipe.scale).",
     )
-    intensity: float = Field(2.0, ge=0.0, description="Strength of the obscurance (dimensionless).")
+    intensity: float = Field(
+        1.0,
+        ge=0.0,
+        description="Scale of the occlusion, ao = 1 - intensity x (blocked share), clamped to "
+        "[0, 1] (dimensionless); 1 is calibrated ambient occlusion, as rays give it.",
+    )
     bias: Annotated[float, Field(ge=0.0)] | Literal["auto"] = Field(
         "auto",
-        description="Offset along the normal that ignores self-occlusion, world units; auto: "
-        "1 % of the radius.",
+        description="Height above the tangent plane under which nothing occludes (against "
+        "self-occlusion), world units; auto: 1 % of the radius.",
     )
     samples_per_frame: int = Field(
-        8, ge=1, le=256, description="Spiral samples m taken in each frame (count)."
+        8, ge=1, le=256, description="Spiral directions m taken in each frame (count)."
     )
     spiral_turns: float = Field(
         7.0, gt=0.0, description="Turns of the spiral over all m*n samples (count)."

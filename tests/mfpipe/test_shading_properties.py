@@ -1,12 +1,17 @@
 """Properties both backends share, which their agreement cannot check: SSAO's reach is exactly
 its radius, and the soft-shadow light fills a cone of exactly the light's angular radius.
 
-SSAO (mfpipe.conventions.ssao_reference): a sample Q of pixel C obscures only where
-|Q - C| < radius and (Q - C).n > bias. A wall stands on the ground and the camera sees the
-ground in front of it: a ground point farther than the radius from the wall has nothing but
-flat ground within the radius, so its ao is exactly 1 in every frame; ground points between
-0.2 and 0.8 radius from the wall reach it with some sample over the frames (ao < 1), which a
-screen radius short of the world radius (half of it) no longer does.
+SSAO (mfpipe.conventions.ssao_reference): the points of a direction lie within the radius of
+pixel C, and one occludes only where the surface in front of it lies less than the radius
+before it and more than bias above C's tangent plane. A wall stands on the ground and the
+camera sees the ground in front of it: for a ground point farther than the radius from the
+wall on the camera's side of it every point shows the ground or the wall behind it, so its ao
+is exactly 1 in every frame; a surface in view reaches no farther than the radius plus the
+radius along the view ray before a point (at most 1.3 radius at this camera's corners), so any
+ground point over 2.5 radius from the wall gets exactly 1 too (behind the wall's ends, the
+space the wall hides counts as solid for the radius); ground points between 0.2 and 0.8
+radius from the wall reach it with some direction over the frames (ao < 1), which a reach
+short of the world radius (half of it) no longer does.
 """
 
 from __future__ import annotations
@@ -37,7 +42,7 @@ def wall_distance(points: np.ndarray) -> np.ndarray:
 
 
 def ssao_frames(backend: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Every frame's ao, which pixels show the ground, and their distance to the wall."""
+    """Every frame's ao, which pixels show the ground, and their local points."""
     pipeline = boxes_pipeline(
         [WALL],
         scene={
@@ -58,20 +63,27 @@ def ssao_frames(backend: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
             renderer.step(1)
             frames.append(renderer.image("ao"))
         ground = renderer.image("albedo")[..., 0] == albedo[0]
-    return np.array(frames), ground, wall_distance(points)
+    return np.array(frames), ground, points
 
 
 def test_ssao_is_exactly_one_beyond_its_radius_and_below_one_inside(backend: str) -> None:
-    """Ground pixels over 1.02 radius from the wall: ao == 1 in all 32 frames; those within
-    0.2 to 0.8 radius: converged ao < 1 at 90 % of them or more."""
-    ao, ground, distance = ssao_frames(backend)
-    beyond = ground & (distance > 1.02 * RADIUS)
+    """Ground pixels on the camera's side of the wall over 1.02 radius from it, and any over
+    2.5 radius: ao == 1 in all 32 frames; those within 0.2 to 0.8 radius: converged ao < 1 at
+    90 % of them or more."""
+    ao, ground, points = ssao_frames(backend)
+    distance = wall_distance(points)
+    front = points[..., 1] < WALL["y"]
+    beyond = ground & (distance > 1.02 * RADIUS) & front
+    far = ground & (distance > 2.5 * RADIUS)
     inside = ground & (distance > 0.2 * RADIUS) & (distance < 0.8 * RADIUS)
     mean = ao.mean(axis=0)
     share = float(np.mean(mean[inside] < 1.0))
-    print(f"{beyond.sum()} pixels beyond, {inside.sum()} inside, {share:.3f} of those obscured")
-    assert beyond.sum() > 500 and inside.sum() > 50
-    assert np.all(ao[:, beyond] == 1.0)
+    print(
+        f"{beyond.sum()} pixels beyond in front, {far.sum()} far, {inside.sum()} inside, "
+        f"{share:.3f} of those occluded"
+    )
+    assert beyond.sum() > 500 and far.sum() > 500 and inside.sum() > 50
+    assert np.all(ao[:, beyond] == 1.0) and np.all(ao[:, far] == 1.0)
     assert share >= 0.9
 
 
@@ -99,9 +111,10 @@ def test_light_samples_fill_a_cone_of_exactly_the_angular_radius(degrees: float)
 
 def test_each_backends_ao_is_the_reference_on_its_own_g_buffer(backend: str) -> None:
     """Every frame's ao buffer against conventions.ssao_reference on the same frame's
-    G-buffer (positions, normals, coverage) and spiral samples: equal within 1e-5 at 99.5 % of
-    the pixels or more (a view depth an ulp apart can move a sample by a pixel), and the
-    frames' means within 1e-3."""
+    G-buffer (positions, normals, coverage) and spiral samples, with the values
+    conventions.ssao_uniforms gives the camera, radius, auto bias (1 % of it) and intensity:
+    equal within 1e-5 at 99.5 % of the pixels or more (a view depth an ulp apart can move a
+    point by a pixel), and the frames' means within 1e-3."""
     pipeline = boxes_pipeline(
         [WALL, {**WALL, "x": -1.0, "y": -1.5, "width": 1.0, "height": 1.0}],
         scene={"ground": {"margin": 2.0}, "camera": {"eye": [0.5, -6.0, 4.0], "fov": 50.0}},
@@ -111,24 +124,14 @@ def test_each_backends_ao_is_the_reference_on_its_own_g_buffer(backend: str) -> 
     )
     with mfpipe.Renderer(pipeline, backend=backend) as renderer:
         plan = renderer.plan
-        u = {name: given.value for name, given in plan.uniforms["ssao"].items()}
-        view_z = np.array(u["view_z"], np.float32)
+        uniforms = cv.ssao_uniforms(plan.camera.view, plan.camera.proj_scale, RADIUS, 0.01, 1.0)
         for i in range(plan.frames):
             renderer.step(1)
             position = renderer.image("position")[::-1].astype(np.float32)
             normal = renderer.image("normal")[::-1].astype(np.float32)
             covered = renderer.image("depth")[::-1] > 0.0
-            depth = -(position @ view_z[:3] + view_z[3])
             expected = cv.ssao_reference(
-                position,
-                normal,
-                covered,
-                depth.astype(np.float32),
-                plan.samples["ssao"][i],
-                math.sqrt(u["radius2"]),
-                u["bias"],
-                u["intensity"],
-                plan.camera.proj_scale,
+                position, normal, covered, plan.samples["ssao"][i], uniforms
             )[::-1]
             got = renderer.image("ao")
             apart = float(np.mean(np.abs(got - expected) > 1e-5))

@@ -1,4 +1,4 @@
-"""The SSAO pass: ambient obscurance of the frame's M spiral samples (full-screen triangle)."""
+"""The SSAO pass: ambient occlusion of the frame's M spiral directions (full-screen triangle)."""
 
 from __future__ import annotations
 
@@ -9,17 +9,16 @@ import moderngl
 import numpy as np
 
 from mfpipe.contract import Frame, Plan, PreparedScene
-from mfpipe.conventions import ssao_directions
+from mfpipe.conventions import SSAO_STEPS, ssao_directions
 from mfpipe_moderngl.context import Session, read_texture
 from mfpipe_moderngl.raster import FACE_ROW_BITS
 from mfpipe_moderngl.uniforms import set_uniforms
 
 
 def direction_table(samples: np.ndarray) -> np.ndarray:
-    """(M, 360, 4) float32: cos and sin of angle_j + k degrees, alpha_j, 0 (as the reference)."""
+    """(M, 360, 4) float32: conventions.ssao_directions' (a, b, c) of sample j at k degrees, 0."""
     table = np.zeros((len(samples), 360, 4), np.float32)
-    table[..., 0], table[..., 1] = ssao_directions(samples)
-    table[..., 2] = samples[:, 1:2]
+    table[..., :3] = ssao_directions(samples)
     return table
 
 
@@ -41,7 +40,9 @@ class SSAOPass:
         self.geometry = passes["geometry"]
         self.samples = samples
         self.program = res.program(
-            "fullscreen.vert.glsl", "ssao.frag.glsl", {"M": samples, "FACE_ROW_BITS": FACE_ROW_BITS}
+            "fullscreen.vert.glsl",
+            "ssao.frag.glsl",
+            {"M": samples, "STEPS": SSAO_STEPS, "FACE_ROW_BITS": FACE_ROW_BITS},
         )
         self.program["position_map"] = 0
         self.program["faces"] = 1
@@ -65,5 +66,5 @@ class SSAOPass:
         self.vao.render(moderngl.TRIANGLES, vertices=3)
 
     def read(self, what: str) -> np.ndarray:
-        """The obscurance (H, W), top row first."""
+        """The occlusion (H, W), top row first."""
         return read_texture(self.ao)[..., 0]

@@ -1,9 +1,10 @@
 """Hard cases of SSAO: radii far under a pixel and far over the scene, depth discontinuities.
 
-The obscurance of mfpipe.conventions.ssao_reference, per sample j: v = Q - C,
-o_j = max(1 - v.v / r^2, 0)^3 max(v.n - bias, 0) / sqrt(v.v + eps r^2), 0 where v.n - bias <= 0
-or v.v >= r^2, and ao = clamp(1 - intensity sum_j o_j / m, 0, 1). Each test names the exact
-value the formula must give in its limit, so any NaN, clamp of NaN or stray sample shows.
+The occlusion of mfpipe.conventions.ssao_reference: direction j's points X_k within the radius
+r of C are occluded where the surface Q their pixel shows lies in front of X_k by less than r
+and more than bias above C's tangent plane, and ao = clamp(1 - intensity blocked / m, 0, 1).
+Each test names the exact value the formula must give in its limit, so any NaN, clamp of NaN
+or stray sample shows.
 """
 
 from __future__ import annotations
@@ -33,18 +34,15 @@ def ao_frames(pipeline: dict, backend: str) -> np.ndarray:
 
 
 @pytest.mark.parametrize("radius", [1e-30, 1e-12, 1e-3, 1.0, 1e3, 1e20])
-@pytest.mark.filterwarnings("ignore:overflow encountered in cast:RuntimeWarning")
 def test_ao_stays_in_the_unit_range_and_exact_in_its_limits(backend: str, radius: float) -> None:
     """min and max of ao over 4 IFs, bias 0, for radii from 1e-30 to 1e20 (scene: 2.5 units).
 
-    Under a pixel (r_px = r proj_scale / d < 0.5 for every sample) each sample is the pixel
-    itself, v = 0 and v.n - bias = 0: the term is 0 and ao is exactly 1. Once r^2 underflows
-    (r < 1e-19) the formula's 0 / 0 must not be evaluated: the moderngl shader did, got NaN
-    and clamped it to ao = 0 (black) where warp gave 1, until both skipped zero terms. Far over
-    the screen (r_px alpha_j >= 470 px for the smallest alpha at r = 1e3) every sample is off
-    screen and ao is exactly 1 again; r^2 = inf (r = 1e20: the backends' float32 cast warns of
-    the overflow) is the formula's own limit, every term 0 and no NaN. In between (r = 1), ao
-    spans (0, 1].
+    Under half a pixel every point lands on the pixel itself, Q = C and (Q - C).n = 0 is not
+    above the bias: ao is exactly 1 (at r = 1e-30 the points are C itself in float32). Far
+    over the scene (r >= 1e3: the nearest point r / 8 from C, 50 scenes away) every point
+    lands on the background or off screen, or behind the eye, and ao is exactly 1 again, with
+    no NaN from the projections of points 1e19 away (r = 1e20). In between (r = 1), ao spans
+    (0, 1].
     """
     pipeline = boxes_pipeline(
         SCENE,
@@ -93,22 +91,28 @@ POSTS = [
 ]
 """Posts from 3 to 30 units from the eye, in front of ground running to 60 units."""
 LOW = {"eye": [0.0, -1.0, 1.5], "target": [1.0, 12.0, 0.4], "fov": 50.0}
+REACH = 2.5
+"""Radii: a surface in view occludes a point within the radius when it lies less than the
+radius before it, so it reaches the radius plus up to 1.3 radii along the view ray at this
+camera's corners, plus the rounding to a pixel."""
 
 
 @pytest.mark.parametrize(
     "planes", [{}, {"near": 1e-4, "far": 100.0}], ids=["fitted", "far-near-1e6"]
 )
 def test_ssao_draws_no_halo_across_depth_discontinuities(backend: str, planes: dict) -> None:
-    """ao of ground pixels that are farther than the radius from every post, in 4 IFs: all 1.
+    """ao of ground pixels that are farther than REACH radii from every post, in 4 IFs: all 1.
 
-    Screen-space AO samples across silhouettes: a ground pixel beside a post's outline samples
-    the post, which is close on screen but far in depth. The range check (v.v >= r^2 gives 0)
-    must keep those samples out, or the posts get dark halos on the ground behind them. With
-    r = 0.3 and posts 3 to 30 units away the screen radius spans 0.4 to 4 pixels at the far end
-    and up to 10 pixels near the eye. A ground pixel's world point (float64 ray cast through
-    its centre) farther than r from every post's box (1 % margin) has every term 0: ground
-    samples have v.n - bias <= 0, post samples v.v >= r^2. Checked with fitted clip planes and
-    with far / near = 1e6 (SSAO reads world positions, not depth: the same answer).
+    Screen-space AO samples across silhouettes: a point above a ground pixel beside a post's
+    outline lands on the post, which is close on screen but far in depth. The range check
+    (the surface in front of a point counts only within the radius before it) must keep those
+    out, or the posts get dark halos on the ground behind them. With r = 0.3 and posts 3 to 30
+    units away the radius spans 0.4 to 4 pixels at the far end and up to 10 pixels near the
+    eye. A ground pixel's world point (float64 ray cast through its centre) farther than REACH
+    radii from every post's box has no surface in view within the estimator's reach: ground
+    points lie below the bias, post surfaces farther in depth than the radius. Checked with
+    fitted clip planes and with far / near = 1e6 (SSAO reads world positions, not depth: the
+    same answer).
     """
     pipeline = boxes_pipeline(
         POSTS,
@@ -133,7 +137,7 @@ def test_ssao_draws_no_halo_across_depth_discontinuities(backend: str, planes: d
         hi = lo + np.array([post["width"], post["depth"], post["height"]])
         gap = np.maximum(np.maximum(lo - point, point - hi), 0.0)
         distance = np.minimum(distance, np.linalg.norm(gap, axis=-1))
-    open_ground = ground & (distance > 0.3 * 1.01)
+    open_ground = ground & (distance > 0.3 * REACH)
     beside = np.zeros_like(open_ground)
     beside[:, 1:] |= ~ground[:, :-1]
     beside[:, :-1] |= ~ground[:, 1:]
