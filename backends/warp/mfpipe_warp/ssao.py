@@ -46,7 +46,8 @@ def tangent(n: wp.vec3) -> wp.vec3:
     e = wp.vec3(0.0, -n[2], n[1])
     if wp.abs(n[2]) < 0.9:
         e = wp.vec3(-n[1], n[0], 0.0)
-    return e / wp.sqrt(dot3(e, e))
+    length = wp.sqrt(dot3(e, e))
+    return wp.vec3(e[0] / length, e[1] / length, e[2] / length)
 
 
 @wp.func

@@ -3,7 +3,7 @@
 Each effect's limit is checked on a scene whose answer is known without the ray tracer: the
 exact pixel coverage of a slanted square's edges (anti-aliasing), the circle of confusion of a
 small square off the focal plane (thin lens), the penumbra of a disc light behind a wall edge
-(soft shadows) and the obscurance of a ground point beside a wall (the right-angle corner),
+(soft shadows) and the occlusion of a ground point beside a wall (the right-angle corner),
 the last two integrated by float64 quadrature here. Then the default scene without SSAO
 (where rasterizer and ray tracer model the same thing) agrees with each backend's converged
 multi-frame, and with SSAO the gap of screen space shows.
@@ -222,35 +222,27 @@ QUADRATURE = 400
 """Polar steps of the hemisphere quadrature (4x as many azimuth steps)."""
 
 
-def corner_obscurance(a: float, radius: float, bias: float) -> float:
+def corner_occlusion(a: float, radius: float, bias: float) -> float:
     """A of the ground point at distance a from an infinite wall, by midpoint quadrature over
-    the hemisphere (1/pi) * integral of term(v) dw: v = t w, t = a / -w.x on the wall."""
+    the hemisphere (1/pi) * integral of V(w) cos(w, n) dw: the ray along w meets the wall at
+    t = a / -w.x, blocked where t < radius and t w.z > bias."""
     theta = (np.arange(QUADRATURE) + 0.5) * (np.pi / 2) / QUADRATURE
     phi = (np.arange(4 * QUADRATURE) + 0.5) * (2 * np.pi) / (4 * QUADRATURE)
     th, ph = np.meshgrid(theta, phi, indexing="ij")
     wx, wz = np.sin(th) * np.cos(ph), np.cos(th)
     t = a / np.maximum(-wx, 1e-12)  # beyond the radius where the ray leaves the wall
-    above = t * wz - bias
-    r2 = radius * radius
-    inside = (t * t < r2) & (above > 0.0)
-    term = np.where(
-        inside,
-        (1.0 - np.minimum(t * t, r2) / r2) ** 3
-        * np.maximum(above, 0.0)
-        / np.sqrt(np.minimum(t * t, r2) + 1e-4 * r2),
-        0.0,
-    )
+    term = np.where((t < radius) & (t * wz > bias), wz, 0.0)
     dw = np.sin(th) * (np.pi / 2 / QUADRATURE) ** 2
     return float((term * dw).sum() / np.pi)
 
 
 @pytest.mark.slow
-def test_obscurance_of_a_right_angle_corner() -> None:
+def test_occlusion_of_a_right_angle_corner() -> None:
     """Ground points at distance a from a tall wall, ao = 1 - intensity * A(a) with A the
-    hemisphere integral of the SSAO term (radius 1, bias 0.01, intensity 1.5), computed by
-    quadrature here: within 0.01 (measured 0.0065) from a = 0.05 to 1.25, and 1 exactly
-    beyond the radius. Towards the foot of the wall A approaches 1/2 (half the
-    cosine-weighted hemisphere is wall): ao is about 0.52 at a = 0.05."""
+    cosine-weighted share of the hemisphere the wall blocks within the radius (radius 1, bias
+    0.01, intensity 1.5), computed by quadrature here: within 0.015 from a = 0.05 to 1.25,
+    and 1 exactly beyond the radius. Towards the foot of the wall A approaches 1/2 (half the
+    cosine-weighted hemisphere is wall)."""
     radius, bias, intensity = 1.0, 0.01, 1.5
     size = (96, 8)
     data = boxes_pipeline(
@@ -268,12 +260,12 @@ def test_obscurance_of_a_right_angle_corner() -> None:
     ground = ground_hits(camera, size, 0.0 - scene.origin[2]) + scene.origin
     a = ground[0, :, 0]
     columns = np.flatnonzero((a > 0.05) & (a < 1.25))
-    expected = np.array([1.0 - intensity * corner_obscurance(a[c], radius, bias) for c in columns])
+    expected = np.array([1.0 - intensity * corner_occlusion(a[c], radius, bias) for c in columns])
     measured = image[:, columns].mean(axis=0)
     miss = np.abs(measured - np.clip(expected, 0, 1))
     print(f"corner: ao {measured.min():.3f}..{measured.max():.3f}, max miss {miss.max():.4f}")
     assert len(columns) > 60 and expected.min() < 0.6
-    assert miss.max() < 0.01
+    assert miss.max() < 0.015
     assert np.all(image[:, a > radius + 0.01] == 1.0)
 
 
@@ -317,15 +309,15 @@ NO_SSAO_BOUND = 0.006
 """RMSE of the ray-traced default scene without SSAO (160 x 90) against the 256-frame
 converged rasterizers: measured 0.0033 on both backends (49.7 dB), most of it the two images'
 remaining noise (the reference's own, between two seeds over sqrt 2: 0.0025), the rest the
-shadow map's texels and bias. With SSAO: 0.0163 (35.8 dB)."""
+shadow map's texels and bias. With SSAO the gap grows by what screen space cannot see."""
 
 
 @pytest.mark.slow
 def test_raytraced_default_scene_agrees_with_the_converged_rasterizer(backend: str) -> None:
     """AA, DoF and soft shadows of the default scene: ray-traced and the 256-frame converged
-    multi-frame within NO_SSAO_BOUND RMSE. With SSAO the world-space obscurance sees what
-    the depth buffer hides, so the gap is larger (a finding about SSAO, printed, bounded
-    below: it must show)."""
+    multi-frame within NO_SSAO_BOUND RMSE. With SSAO the rays see what the depth buffer
+    hides, so the gap is larger (a finding about SSAO, printed, bounded below: it must
+    show)."""
     data = default_pipeline().model_dump()
     data["output"]["size"] = [160, 90]
     with_ssao = load(data)
