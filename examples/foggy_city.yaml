@@ -20,7 +20,6 @@ scene:
 effects:
   - type: antialiasing
   - type: ssao
-    intensity: 4
   - type: soft_shadows
     map_size: 2048
     bias: 0.15

@@ -53,7 +53,7 @@ def test_placing_flags_free_a_given_eye() -> None:
 
 def test_effects_flag_sets_the_stack() -> None:
     """--effects: the listed effects in that order, the pipeline's own settings kept (the city's
-    SSAO intensity 4), defaults for the others; none: no effects."""
+    SSAO entry), defaults for the others; none: no effects."""
     city = default_pipeline()
     chosen = apply(city, flags("--effects", "ssao,aa"))
     assert [e.type for e in chosen.effects] == ["ssao", "antialiasing"]
