@@ -118,7 +118,7 @@ class Pass:
     """Writes that read() does not give back."""
     fill: Mapping[str, float] = field(default_factory=dict)
     """Writes that read() fills with this value when the plan has no such pass (no
-    obscurance: 1); a write without one is refused then, naming the pass."""
+    occlusion: 1); a write without one is refused then, naming the pass."""
     depends: tuple[str, ...] = ()
     """Changes (mfpipe.plan.CHANGES) besides its effect's own that re-run it: camera, light."""
     size: tuple[int, int] | None = None

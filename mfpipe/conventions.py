@@ -39,7 +39,7 @@ Shadow test
     receiver's own depth slope) and ``tan_max = tan(89 deg)``: see
     :func:`mfpipe.effects.soft_shadows.shadow_bias`.
 SSAO (``ssao``), see :func:`ssao_reference`
-    Alchemy ambient obscurance with the frame's m spiral samples (angle_j, alpha_j).
+    Ambient occlusion of a world-space radius along the frame's m spiral directions.
 Accumulation
     ``w_i = float32(1 / (i + 1))``; frame 0 (w = 1) replaces: ``v = IF_0`` (and r = 0). rgba32f
     is compensated, see :func:`compensated_blend`: the multi-frame is acc plus a float32

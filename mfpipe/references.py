@@ -6,7 +6,7 @@
   pipeline ray-traced by mfpipe.raytrace, which shares no code with the rasterizers and
   evaluates each effect's limit by rays: exact pixel-box coverage (anti-aliasing), the thin
   lens (depth of field), the visibility of the light's disc (soft shadows; hard ones at radius
-  0) and world-space ambient obscurance with SSAO's radius, falloff, bias and intensity. One
+  0) and ambient occlusion of SSAO's radius, bias and intensity. One
   image serves every backend and any combination of effects. Where it and `converged` differ
   is what the rasterizers' approximations cost (shadow-map resolution and bias, SSAO's blind
   spots), besides the reference's own Monte Carlo noise (RAYTRACE sets its sample counts).

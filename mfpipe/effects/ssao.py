@@ -25,12 +25,12 @@ PREFIX_STREAM = 3
 """The stream of the frame shuffle for frames: auto (apart from the other effects' 0, 1, 2)."""
 
 LEAST_VISIBLE_RADIUS = 1.0
-"""Pixels: an obscurance radius under this everywhere on screen reaches hardly any neighbour."""
+"""Pixels: an occlusion radius under this everywhere on screen reaches hardly any neighbour."""
 
 
 def radius_and_bias(effect: SSAO, scene: PreparedScene) -> tuple[float, float]:
     """The radius and bias in world units: auto radius SSAO_RADIUS_SHARE of the scene scale
-    (the data's horizontal diagonal), auto bias SSAO_BIAS_SHARE of the radius; so obscurance,
+    (the data's horizontal diagonal), auto bias SSAO_BIAS_SHARE of the radius; so occlusion,
     a ratio of lengths, comes out the same for the same scene at any scale."""
     radius = (
         SSAO_RADIUS_SHARE * scene_scale(scene.data_bounds)

@@ -1,4 +1,4 @@
-"""Ray-traced ambient occlusion of a radius: what calibrated screen-space obscurance aims at.
+"""Ray-traced ambient occlusion of a radius: what calibrated screen-space occlusion aims at.
 
 ``ao(P) = 1 - (1/pi) * integral over the hemisphere over n of V_r(w) cos(w, n) dw``, with
 V_r(w) = 1 where the ray from P along w meets a surface within the radius r (and the hit lies

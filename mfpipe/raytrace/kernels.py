@@ -16,7 +16,7 @@ code). Per pixel (window x, y, row 0 at the bottom) and primary ray k:
   the background colour where no front face is hit;
 * ``rgb = albedo (ambient ao + intensity E)``: E the mean over light samples of
   ``max(n . l_j, 0) V(P, l_j)`` (V = 1 when no face lies along l_j from P; without shadows
-  V = 1 and l the light's axis), ao the world-space obscurance of the mfpipe.raytrace docstring;
+  V = 1 and l the light's axis), ao the ambient occlusion of the mfpipe.raytrace docstring;
 * with a distance blend (Blend), ``rgb = colour + f(d) (rgb - colour)``, d the hit's distance
   from the eye and f tabulated by the effect's rule (linear between its entries).
 
@@ -173,7 +173,7 @@ def tangent(n: wp.vec3) -> wp.vec3:
 
 
 @wp.func
-def obscurance(
+def occluded_share(
     mesh: wp.uint64,
     p: wp.vec3,
     n: wp.vec3,
@@ -304,7 +304,7 @@ def occlusion(
     """The ambient factor at p: 1 - intensity x occlusion, clamped to [0, 1] (1 without it)."""
     if occ.enabled == 0:
         return 1.0
-    return wp.clamp(1.0 - occ.intensity * obscurance(mesh, p, n, occ, table, s, offset), 0.0, 1.0)
+    return wp.clamp(1.0 - occ.intensity * occluded_share(mesh, p, n, occ, table, s, offset), 0.0, 1.0)
 
 
 @wp.kernel

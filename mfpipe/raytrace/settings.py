@@ -20,7 +20,7 @@ class Settings:
     light_samples: int = 2
     """Shadow rays over the light's disc per primary hit (1 for a hard light)."""
     ao_samples: int = 4
-    """Hemisphere rays of the obscurance integral per primary hit."""
+    """Hemisphere rays of the occlusion integral per primary hit."""
     seed: int = 0
 
     def describe(self) -> dict[str, int]:

@@ -106,10 +106,10 @@ def test_ssao_darkens_inner_corners_and_not_open_ground(backend: str) -> None:
     """Mean over 16 frames of the ao buffer at ground points beside a wall and far from it.
 
     A ground point 0.04 from the foot of a 1-high wall has the wall within the 0.5 radius over
-    about half of its sample directions; those samples lie above its tangent plane, so they
-    obscure it (measured about 0.88). The bound 0.95 asks for at least 5 % obscurance. A ground
-    point farther than the radius from every box has no sample within the radius: every term
-    is zero and ao is 1 (bounded at 0.999 for rounding).
+    about half of its cosine-weighted hemisphere, so half its directions are blocked. The
+    bound 0.95 asks for at least 5 % occlusion. A ground point farther than the radius from
+    every box sees only ground or the boxes behind its points: no direction is blocked and ao
+    is 1 (bounded at 0.999 for rounding).
     """
     pipeline = boxes_pipeline(
         [{"x": 0, "y": 0, "width": 1, "depth": 1, "height": 1}],

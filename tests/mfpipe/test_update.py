@@ -33,7 +33,7 @@ def move_camera(data: dict) -> None:
 
 
 def ssao_radius(data: dict) -> None:
-    """A wider obscurance radius."""
+    """A wider occlusion radius."""
     effect(data, "ssao")["radius"] = 1.2
 
 

@@ -55,7 +55,7 @@ class SSAOPass:
         self.framebuffer = res.framebuffer([self.ao])
 
     def run(self, plan: Plan, frame: Frame) -> None:
-        """Obscurance of every pixel from the G-buffer's positions and the face normals."""
+        """Occlusion of every pixel from the G-buffer's positions and the face normals."""
         set_uniforms(self.program, plan.uniforms[self.pass_name])
         self.directions.write(direction_table(frame["ssao"]).tobytes())
         self.geometry.position.use(0)

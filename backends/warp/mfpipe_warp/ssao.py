@@ -156,7 +156,7 @@ class SSAOPass:
         self.directions = wp.zeros((samples, 360), dtype=wp.vec3, device=device)
 
     def run(self, plan: Plan, frame: Frame) -> None:
-        """Obscurance of every pixel with this frame's samples."""
+        """Occlusion of every pixel with this frame's samples."""
         self.directions.assign(ssao_directions(frame["ssao"]))
         u = {name: value(given) for name, given in plan.uniforms[self.pass_name].items()}
         frame_values = wp.vec4(u["proj_scale"], u["step_length"], u["radius"], u["bias"])

@@ -15,7 +15,7 @@ wp.set_module_options({"enable_backward": False})
 
 @wp.struct
 class Inputs:
-    """The obscurance of every pixel (window rows)."""
+    """The occlusion of every pixel (window rows)."""
 
     ao: wp.array(dtype=float)
 
