@@ -304,7 +304,8 @@ def occlusion(
     """The ambient factor at p: 1 - intensity x occlusion, clamped to [0, 1] (1 without it)."""
     if occ.enabled == 0:
         return 1.0
-    return wp.clamp(1.0 - occ.intensity * occluded_share(mesh, p, n, occ, table, s, offset), 0.0, 1.0)
+    share = occluded_share(mesh, p, n, occ, table, s, offset)
+    return wp.clamp(1.0 - occ.intensity * share, 0.0, 1.0)
 
 
 @wp.kernel
