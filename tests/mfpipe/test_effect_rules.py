@@ -70,22 +70,22 @@ EDGE = {
 }
 """Small pipelines for each branch a rule takes (still effects, n = 1, orders and seeds)."""
 OLD_PLANS = {
-    "example:airports": "b82c9924c2ddbddf",
-    "example:bench_large": "5a7cf4a062dd8258",
-    "example:bench_medium": "509088a9054ef64f",
-    "example:bench_small": "532a67fd070a2a7d",
-    "example:montreal": "074bd0536c115dbb",
-    "example:montreal_legend": "074bd0536c115dbb",
-    "example:software_map": "d34c338f8e213089",
-    "example:us_airports": "e40f769a556aac8b",
-    "example:voronoi": "5f9f6dc9a3ee8ace",
-    "example:world": "52d286775b4fc115",
+    "example:airports": "6a78eb6752e3f713",
+    "example:bench_large": "4f44da1f4ee18072",
+    "example:bench_medium": "2e13aec913365d0b",
+    "example:bench_small": "519e1568b2b78404",
+    "example:montreal": "d4db675adc6fe27a",
+    "example:montreal_legend": "d4db675adc6fe27a",
+    "example:software_map": "1339d87d86334589",
+    "example:us_airports": "76887b5dcbabb83a",
+    "example:voronoi": "b669044ea0c8dc21",
+    "example:world": "88bf36ac057806ae",
     "edge:nothing": "3671ba3f5c4beaab",
     "edge:coc_zero": "3abf653f7546826c",
     "edge:hard_light": "413aa4496478ae79",
-    "edge:ssao_sequential_seeded": "8422121a169ea65b",
+    "edge:ssao_sequential_seeded": "56847f5f186d15be",
     "edge:kernels": "080c9ef3684caa35",
-    "edge:one_frame": "d0cd12be72413305",
+    "edge:one_frame": "62fadb6ee27cd746",
     "edge:rgba8": "5538fc437e3893c0",
     "edge:disabled": "8f4e44ff6faf7bb8",
 }
@@ -97,8 +97,9 @@ and with lines counting an unterminated last line: the .cpg and .prj files are d
 and the named streams and typed uniforms of the contributions (issue 24; every stream, uniform
 and summary value equal to those before under the new names, checked by translating the names),
 and the shadow map's sub-texel offsets (map_jitter: every case with soft shadows but
-edge:hard_light, which turns them off); `python -m tests.mfpipe.test_effect_rules` prints the
-current ones."""
+edge:hard_light, which turns them off), and SSAO as ambient occlusion (its uniforms: the view's
+rows, step length and radius in place of the Alchemy terms; its pass's description; every case
+with SSAO); `python -m tests.mfpipe.test_effect_rules` prints the current ones."""
 
 
 def edge_pipeline(name: str) -> dict:
