@@ -68,13 +68,18 @@ def plan_of(data: dict):
 def test_a_scene_at_scale_1_and_1e4_renders_alike_with_defaults(backend: str) -> None:
     """All four effects and the mapped heights at their defaults: the same cells in metres and
     10^4 times larger give the same picture (the old absolute defaults, 1 m heights and a 1 m
-    SSAO radius, flattened the large one)."""
+    SSAO radius, flattened the large one). SSAO's occlusion of a point is a yes or no, so where
+    a point lands on a pixel's edge the two scales' rounding may decide it apart: one of the
+    m = 8 directions of one of the 8 frames, at most 1/64 of a pixel's ambient term; such
+    pixels stay under 0.5 % and the mean difference under 1e-5."""
     images = [
         mfpipe.render(voronoi_pipeline(scale), backend).image[..., :3] for scale in (1.0, 1e4)
     ]
-    difference = np.abs(images[0] - images[1])
+    difference = np.abs(images[0] - images[1]).max(axis=-1)
+    print(f"max {difference.max():.3g}, mean {difference.mean():.3g}")
     assert np.ptp(images[0]) > 0.3  # a picture, not a blank frame
-    assert float(difference.max()) < 1e-4  # measured: 6e-7 on both backends
+    assert float(np.mean(difference > 1e-4)) <= 0.005
+    assert float(difference.max()) <= 1.0 / 64 and float(difference.mean()) < 1e-5
 
 
 @pytest.mark.parametrize("scale", [1.0, 1e4])
@@ -87,7 +92,7 @@ def test_auto_lengths_are_shares_of_the_scene_scale(scale: float) -> None:
     radius, bias = plan.scene["auto"]["ssao radius"], plan.scene["auto"]["ssao bias"]
     assert radius == pytest.approx(SSAO_RADIUS_SHARE * diagonal)
     assert bias == pytest.approx(SSAO_BIAS_SHARE * radius)
-    assert plan.uniforms["ssao"]["radius2"].value == float(np.float32(radius * radius))
+    assert plan.uniforms["ssao"]["radius"].value == float(np.float32(radius))
     assert plan.uniforms["ssao"]["bias"].value == float(np.float32(bias))
     shadow_bias = shading_uniform(plan, "shadow_bias")
     assert shadow_bias == pytest.approx(SHADOW_BIAS_SHARE + SHADOW_ROUNDING)
@@ -107,7 +112,7 @@ def test_given_numbers_keep_their_meaning() -> None:
     plan = plan_of(data)
     ssao = plan.uniforms["ssao"]
     f32 = np.float32
-    assert (ssao["radius2"].value, ssao["bias"].value) == (float(f32(0.7 * 0.7)), float(f32(0.02)))
+    assert (ssao["radius"].value, ssao["bias"].value) == (float(f32(0.7)), float(f32(0.02)))
     assert "ssao radius" not in plan.scene["auto"]
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
