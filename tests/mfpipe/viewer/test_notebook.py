@@ -64,8 +64,9 @@ def pixels(data: bytes) -> np.ndarray:
 
 
 def srgb8(image: np.ndarray) -> np.ndarray:
-    """A linear RGBA image's colour as the 8-bit sRGB values a display gets."""
-    return np.round(mfpipe.to_srgb(image)[..., :3] * 255.0).astype(np.uint8)
+    """A linear RGBA image's colour as the 8-bit sRGB values a display gets (halves round up,
+    as PNG files are written: np.round's half to even moves a level where x * 255 is k + 0.5)."""
+    return (mfpipe.to_srgb(image)[..., :3] * 255.0 + 0.5).astype(np.uint8)
 
 
 async def statuses(*urls: str) -> list[int | str]:

@@ -109,7 +109,7 @@ def test_merged_keeps_the_pages_parts_the_file_left() -> None:
     assert out["frames"] == 7 and out["scene"]["camera"]["eye"] == [5.0, -5.0, 5.0]
     assert out["effects"][1]["radius"] == 0.3
     new["scene"]["camera"]["fov"] = 50.0
-    new["effects"][1]["intensity"] = 1.0
+    new["effects"][1]["intensity"] = 2.0
     out = merged(file, new, page)
     assert out["scene"]["camera"] == new["scene"]["camera"]
     assert out["effects"] == new["effects"]
