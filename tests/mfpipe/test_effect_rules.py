@@ -70,22 +70,23 @@ EDGE = {
 }
 """Small pipelines for each branch a rule takes (still effects, n = 1, orders and seeds)."""
 OLD_PLANS = {
-    "example:airports": "0580d02dc09db2ce",
-    "example:bench_large": "bc1501ce360133ac",
-    "example:bench_medium": "1c0a8c37d0e6f91e",
-    "example:bench_small": "b685ee89dc9187bf",
-    "example:montreal": "813256d8541e37f5",
-    "example:montreal_legend": "813256d8541e37f5",
-    "example:software_map": "7eb2cc3589ecaf3c",
-    "example:us_airports": "8698a15afee4f111",
-    "example:voronoi": "7284d66e093fe2a8",
-    "example:world": "ffe9f4209b3e84a3",
+    "example:airports": "84d0a837d7ff6a79",
+    "example:bench_large": "fec69208217787a2",
+    "example:bench_medium": "832aa445125b0b06",
+    "example:bench_small": "23b32b9f8b919fc6",
+    "example:foggy_city": "19527d1ada84c761",
+    "example:montreal": "3cb05a89e8194952",
+    "example:montreal_legend": "3cb05a89e8194952",
+    "example:software_map": "8f2b93e057937eb3",
+    "example:us_airports": "0e629b13d10e1b00",
+    "example:voronoi": "7701425d9194bd14",
+    "example:world": "ce03c568673d29a8",
     "edge:nothing": "3671ba3f5c4beaab",
     "edge:coc_zero": "3abf653f7546826c",
     "edge:hard_light": "d6e4fac19b79f7e6",
-    "edge:ssao_sequential_seeded": "8422121a169ea65b",
+    "edge:ssao_sequential_seeded": "56847f5f186d15be",
     "edge:kernels": "080c9ef3684caa35",
-    "edge:one_frame": "d0cd12be72413305",
+    "edge:one_frame": "62fadb6ee27cd746",
     "edge:rgba8": "3e5d5d78f6b60c1b",
     "edge:disabled": "cc6de47e60ebe30f",
 }
@@ -97,10 +98,12 @@ and with lines counting an unterminated last line: the .cpg and .prj files are d
 and the named streams and typed uniforms of the contributions (issue 24; every stream, uniform
 and summary value equal to those before under the new names, checked by translating the names),
 and the shadow map's sub-texel offsets (map_jitter: every case with soft shadows but
-edge:hard_light, which turns them off), and anti-aliasing's and depth of field's default kernel
+edge:hard_light, which turns them off), anti-aliasing's and depth of field's default kernel
 golden_angle (issue 26: every case with either but edge:kernels, which names its kernels,
-edge:coc_zero, without a lens, and edge:one_frame, whose one sample is the origin);
-`python -m tests.mfpipe.test_effect_rules` prints the current ones."""
+edge:coc_zero, without a lens, and edge:one_frame, whose one sample is the origin), and SSAO as
+ambient occlusion (its uniforms: the view's rows, step length and radius in place of the Alchemy
+terms; its pass's description; every case with SSAO); `python -m tests.mfpipe.test_effect_rules`
+prints the current ones."""
 
 
 def edge_pipeline(name: str) -> dict:

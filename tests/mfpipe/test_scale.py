@@ -66,16 +66,20 @@ def plan_of(data: dict):
 def test_a_scene_at_scale_1_and_1e4_renders_alike_with_defaults(backend: str) -> None:
     """All four effects and the mapped heights at their defaults: the same cells in metres and
     10^4 times larger give the same picture (the old absolute defaults, 1 m heights and a 1 m
-    SSAO radius, flattened the large one). Alike: at most 0.1 % of pixels off by over 1e-4, the
-    agreement check's share; a sample that lands exactly on a cell's edge at one scale rounds to
-    either side at the other (the default golden-angle kernels of seed 0 do so in 3 of the 3072
-    pixels, by one frame's share of the edge's contrast)."""
+    SSAO radius, flattened the large one). Where a sample lands exactly on an edge the two
+    scales' rounding may decide it apart: a camera sample on a cell's edge (the golden-angle
+    kernels of seed 0 do so in 3 of the 3072 pixels, by one frame's share of the edge's
+    contrast), or SSAO's yes-or-no occlusion of a point (one of m = 8 directions of one frame,
+    at most 1/64 of the ambient term). Such pixels stay under 0.5 %, none is off by more than one
+    frame's share (1/8), and the mean difference stays under 1e-4."""
     images = [
         mfpipe.render(voronoi_pipeline(scale), backend).image[..., :3] for scale in (1.0, 1e4)
     ]
     difference = np.abs(images[0] - images[1]).max(axis=-1)
+    print(f"max {difference.max():.3g}, mean {difference.mean():.3g}")
     assert np.ptp(images[0]) > 0.3  # a picture, not a blank frame
-    assert float(np.mean(difference > 1e-4)) <= 0.001
+    assert float(np.mean(difference > 1e-4)) <= 0.005
+    assert float(difference.max()) <= 1.0 / 8 and float(difference.mean()) < 1e-4
 
 
 @pytest.mark.parametrize("scale", [1.0, 1e4])
@@ -88,7 +92,7 @@ def test_auto_lengths_are_shares_of_the_scene_scale(scale: float) -> None:
     radius, bias = plan.scene["auto"]["ssao radius"], plan.scene["auto"]["ssao bias"]
     assert radius == pytest.approx(SSAO_RADIUS_SHARE * diagonal)
     assert bias == pytest.approx(SSAO_BIAS_SHARE * radius)
-    assert plan.uniforms["ssao"]["radius2"].value == float(np.float32(radius * radius))
+    assert plan.uniforms["ssao"]["radius"].value == float(np.float32(radius))
     assert plan.uniforms["ssao"]["bias"].value == float(np.float32(bias))
     shadow_bias = shading_uniform(plan, "shadow_bias")
     assert shadow_bias == pytest.approx(SHADOW_BIAS_SHARE + SHADOW_ROUNDING)
@@ -108,7 +112,7 @@ def test_given_numbers_keep_their_meaning() -> None:
     plan = plan_of(data)
     ssao = plan.uniforms["ssao"]
     f32 = np.float32
-    assert (ssao["radius2"].value, ssao["bias"].value) == (float(f32(0.7 * 0.7)), float(f32(0.02)))
+    assert (ssao["radius"].value, ssao["bias"].value) == (float(f32(0.7)), float(f32(0.02)))
     assert "ssao radius" not in plan.scene["auto"]
     lo, hi = prepare_scene(Pipeline.model_validate(data).scene).bounds
     radius = 0.5 * float(np.linalg.norm(hi - lo))
