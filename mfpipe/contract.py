@@ -281,6 +281,14 @@ class Plan:
     each with, or why read() refuses it."""
     scene: Mapping[str, Any] = field(default_factory=dict)
     """The scene's extent, layers and resolved auto values (mfpipe.extent.summary)."""
+    window: tuple[int, int, int, int] | None = None
+    """(x, y, W, H): the targets of size are the pixels x.. and y.. (y from the bottom row) of
+    a W x H image seen through the same camera (a tile, mfpipe.tiles); None: the whole image."""
+
+    @property
+    def image(self) -> tuple[int, int, int, int]:
+        """The window, (0, 0, *size) for the whole image."""
+        return self.window if self.window is not None else (0, 0, *self.size)
 
     def has(self, name: str) -> bool:
         """Whether the plan contains the pass."""

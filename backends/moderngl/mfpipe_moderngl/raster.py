@@ -123,6 +123,8 @@ class GeometryPass:
         uniform(program, "clip_offset").value = tuple(frame["clip_offset"].tolist())
         self.framebuffer.use()
         self.framebuffer.clear(0.0, 0.0, 0.0, 0.0, depth=0.0)
+        ox, oy, width, height = plan.image
+        self.ctx.viewport = (-ox, -oy, width, height)  # a tile: its window of the image
         self.ctx.enable_only(moderngl.DEPTH_TEST | moderngl.CULL_FACE)
         self.ctx.depth_func = ">"
         self.vao.render(moderngl.TRIANGLES)

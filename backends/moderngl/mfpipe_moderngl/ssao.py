@@ -56,6 +56,9 @@ class SSAOPass:
     def run(self, plan: Plan, frame: Frame) -> None:
         """Obscurance of every pixel from the G-buffer's positions and the face normals."""
         set_uniforms(self.program, plan.uniforms[self.pass_name])
+        ox, oy, width, height = plan.image
+        self.program["origin"].value = (ox, oy)
+        self.program["image_size"].value = (width, height)
         self.directions.write(direction_table(frame["ssao"]).tobytes())
         self.geometry.position.use(0)
         self.geometry.faces.use(1)

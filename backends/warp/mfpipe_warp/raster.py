@@ -74,11 +74,13 @@ def fill_rows(
     ylo: int,
     yhi: int,
     width: int,
+    origin: wp.vec2i,
     keys: wp.array(dtype=wp.uint64),
     depths: wp.array(dtype=wp.uint32),
     depth_only: int,
 ):
-    """Depth-test the pixels of one triangle piece in rows ylo..yhi (inclusive).
+    """Depth-test the pixels of one triangle piece in rows ylo..yhi (inclusive; image rows,
+    the target's pixel (0, 0) being the image's origin).
 
     Into keys (depth and triangle), or with depth_only into depths (the depth's bits alone:
     for a depth map, which triangle won does not matter, and the test keeps the same maximum).
@@ -109,7 +111,7 @@ def fill_rows(
     for y in range(ylo, yhi + 1):
         e = e_base + e_row * wp.int64(y)
         fy = float(y)
-        row = y * width
+        row = (y - origin[1]) * width - origin[0]
         entered = wp.bool(False)
         for x in range(xlo, xhi + 1):
             if e[0] >= zero and e[1] >= zero and e[2] >= zero:
@@ -131,6 +133,7 @@ def rasterize(
     tris: wp.array(dtype=ScreenTriangle),
     slot0: int,
     width: int,
+    origin: wp.vec2i,
     row0: int,
     band: int,
     row_end: int,
@@ -144,7 +147,7 @@ def rasterize(
     ylo = wp.max(t.box[2], row0 + b * band)
     yhi = wp.min(t.box[3], wp.min(row0 + (b + 1) * band, row_end) - 1)
     if ylo <= yhi:
-        fill_rows(t, ylo, yhi, width, keys, depths, depth_only)
+        fill_rows(t, ylo, yhi, width, origin, keys, depths, depth_only)
 
 
 @wp.kernel
@@ -153,6 +156,7 @@ def rasterize_band(
     slot0: int,
     count: int,
     width: int,
+    origin: wp.vec2i,
     row0: int,
     row_end: int,
     keys: wp.array(dtype=wp.uint64),
@@ -169,7 +173,7 @@ def rasterize_band(
         ylo = wp.max(box[2], row0)
         yhi = wp.min(box[3], row_end - 1)
         if ylo <= yhi:
-            fill_rows(tris[slot0 + s], ylo, yhi, width, keys, depths, depth_only)
+            fill_rows(tris[slot0 + s], ylo, yhi, width, origin, keys, depths, depth_only)
 
 
 @wp.kernel
@@ -183,6 +187,7 @@ def resolve(
     corners: wp.array(dtype=wp.vec3),
     corner_normals: wp.array(dtype=wp.vec3),
     width: int,
+    origin: wp.vec2i,
     albedo: wp.array(dtype=wp.vec3),
     normal: wp.array(dtype=wp.vec3),
     position: wp.array(dtype=wp.vec4),
@@ -190,7 +195,7 @@ def resolve(
 ):
     """Visibility -> G-buffer: perspective-correct world position (w = 1 marks a covered
     pixel, 0 the background), normal (mfpipe_warp.normals) and colour (the depth stays in the
-    keys)."""
+    keys); origin: the image pixel of the target's pixel (0, 0)."""
     i = wp.tid() + start
     key = keys[i]
     if key == CLEAR_KEY:
@@ -203,8 +208,8 @@ def resolve(
     piece = int(ident & wp.uint32((1 << SUB_BITS) - 1))
     m = planes[first[face] + piece]
     y = i // width
-    fx = float(i - y * width)
-    fy = float(y)
+    fx = float(i - y * width + origin[0])
+    fy = float(y + origin[1])
     inv_w = 1.0 / fma(m[0, 2], fy, fma(m[0, 1], fx, m[0, 0]))
     p = wp.vec3(
         fma(m[1, 2], fy, fma(m[1, 1], fx, m[1, 0])) * inv_w,
@@ -251,6 +256,9 @@ class Rasterizer:
     def __init__(self, launcher: Launcher, corners: wp.array, size: tuple[int, int],
                  depth_only: bool = False) -> None:
         self.launcher = launcher
+        self.window = (0, 0, *size)
+        """(x, y, W, H): the buffer holds the pixels from (x, y) of a W x H image (a tile's
+        window, mfpipe.contract.Plan.window); the whole image by default."""
         self.device = launcher.device
         self.corners = corners
         self.faces = corners.shape[0] // 3
@@ -289,6 +297,8 @@ class Rasterizer:
             np.float32))
         camera.plain = int(view is None)
         width, height = self.size
+        ox, oy = self.window[:2]
+        origin = wp.vec2i(ox, oy)
         launcher = self.launcher
         while True:
             self.counts.zero_()
@@ -306,7 +316,8 @@ class Rasterizer:
                 target[start * width:stop * width].fill_(clear)  # each thread clears its rows
                 for slot0, count in pieces:
                     wp.launch(rasterize_band, dim=1, inputs=[
-                        self.tris, slot0, count, width, start, stop, *targets],
+                        self.tris, slot0, count, width, origin, start + oy, stop + oy,
+                        *targets],
                         device=self.device)
 
             launcher.run(band, height, per_worker=BANDS_PER_WORKER)
@@ -315,16 +326,19 @@ class Rasterizer:
             bands = (height + GPU_BAND - 1) // GPU_BAND
             for slot0, count in pieces:
                 wp.launch(rasterize, dim=(count, bands), inputs=[
-                    self.tris, slot0, width, 0, GPU_BAND, height, *targets], device=self.device)
+                    self.tris, slot0, width, origin, oy, GPU_BAND, oy + height, *targets],
+                    device=self.device)
 
     def _setup(self, camera: Camera, first: int, last: int) -> None:
         """Transform, clip and set up the triangles of segments [first, last)."""
         width, height = self.size
+        ox, oy, image_width, image_height = self.window
+        target = wp.vec4i(ox, ox + width - 1, oy, oy + height - 1)
         for k in range(first, last):
             a, b = self.segments[k]
             wp.launch(setup_kernel, dim=b - a, inputs=[
-                camera, self.corners, width, height, self.tris, self.planes, self.counts,
-                self.first, k, self.capacity, a], device=self.device)
+                camera, self.corners, image_width, image_height, target, self.tris, self.planes,
+                self.counts, self.first, k, self.capacity, a], device=self.device)
 
     def depth(self) -> np.ndarray:
         """The window depth of every pixel (0.0 where empty), window rows, float32 (H, W)."""
@@ -366,13 +380,14 @@ class GeometryPass:
         """Rasterize with the frame's offsets, then resolve the visibility into the G-buffer."""
         camera = plan.camera
         focus = plan.uniforms["geometry"]["lens_focus"].value
+        self.raster.window = plan.image
         self.raster.draw(camera.view, camera.proj, frame["lens_offset"], focus,
                          frame["clip_offset"])
         width, height = self.size
         self.launcher.pixels(resolve, height, width, [
             self.raster.keys, self.raster.planes, self.raster.first, self.scene.normals,
             self.scene.colors, self.scene.smooth.smooth, self.scene.corners,
-            self.scene.smooth.corner_normals, width, self.albedo, self.normal, self.position])
+            self.scene.smooth.corner_normals, width, wp.vec2i(*plan.image[:2]), self.albedo, self.normal, self.position])
 
     def image(self, array: wp.array, channels: int) -> np.ndarray:
         """A G-buffer array as (H, W) or (H, W, channels) float32, window rows."""

@@ -37,6 +37,8 @@ def ssao(
     normal: wp.array(dtype=wp.vec3),
     width: int,
     height: int,
+    origin: wp.vec2i,
+    image: wp.vec2i,
     view_z: wp.vec4,
     radius_scale: float,
     radius2: float,
@@ -49,7 +51,9 @@ def ssao(
     ao: wp.array(dtype=float),
     start: int,
 ):
-    """Obscurance of one pixel from the G-buffer (see the module docstring)."""
+    """Obscurance of one pixel from the G-buffer (see the module docstring); the target's
+    pixel (0, 0) is pixel origin of an image of size image (a tile's window), whose pixel
+    coordinates the rotation and the off-screen test use."""
     i = wp.tid() + start
     centre = position[i]
     if centre[3] == 0.0:
@@ -61,14 +65,16 @@ def ssao(
     n = normal[i]
     d = -(view_z[0] * c[0] + view_z[1] * c[1] + view_z[2] * c[2] + view_z[3])
     r_px = radius_scale / wp.max(d, 1e-30)
-    xu = wp.uint32(x)
-    yu = wp.uint32(y)
+    xi = x + origin[0]
+    yi = y + origin[1]
+    xu = wp.uint32(xi)
+    yu = wp.uint32(yi)
     degree = int((((wp.uint32(3) * xu) ^ (yu + xu * yu)) * wp.uint32(10)) % wp.uint32(360))
     m = alpha.shape[0]
-    left = float(-x)
-    right = float(width - x)
-    below = float(-y)
-    above = float(height - y)
+    left = float(wp.max(-xi, -x))
+    right = float(wp.min(image[0] - xi, width - x))
+    below = float(wp.max(-yi, -y))
+    above = float(wp.min(image[1] - yi, height - y))
     total = wp.float32(0.0)
     for j in range(m):
         reach = alpha[j] * r_px
@@ -125,8 +131,10 @@ class SSAOPass:
         u = {name: value(given) for name, given in plan.uniforms[self.pass_name].items()}
         g = self.geometry
         width, height = self.size
+        ox, oy, image_width, image_height = plan.image
         self.launcher.pixels(ssao, height, width, [
-            g.position, g.normal, width, height, u["view_z"], u["radius_scale"],
+            g.position, g.normal, width, height, wp.vec2i(ox, oy),
+            wp.vec2i(image_width, image_height), u["view_z"], u["radius_scale"],
             u["radius2"], u["epsilon2"], u["bias"], u["intensity"], self.cos_table,
             self.sin_table, self.alpha, self.ao])
 

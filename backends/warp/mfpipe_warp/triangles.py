@@ -161,9 +161,10 @@ def snapped(a: wp.vec4, b: wp.vec4, c: wp.vec4) -> tuple[wp.vec3i, wp.vec3i, boo
 
 
 @wp.func
-def bounds(x: wp.vec3i, y: wp.vec3i, finite: bool, width: int, height: int) -> wp.vec4i:
-    """Pixel bounds (xmin, xmax, ymin, ymax) inside the target of a snapped window triangle;
-    empty (xmin > xmax) if it is not finite, faces back, has no area or covers no pixel."""
+def bounds(x: wp.vec3i, y: wp.vec3i, finite: bool, target: wp.vec4i) -> wp.vec4i:
+    """Pixel bounds (xmin, xmax, ymin, ymax) inside target (the same, inclusive: the pixels
+    drawn) of a snapped window triangle; empty (xmin > xmax) if it is not finite, faces
+    back, has no area or covers no pixel."""
     empty = wp.vec4i(1, 0, 1, 0)
     if not finite:
         return empty
@@ -172,10 +173,10 @@ def bounds(x: wp.vec3i, y: wp.vec3i, finite: bool, width: int, height: int) -> w
     )
     if area <= wp.int64(0):
         return empty
-    xmin = wp.max(-((-wp.min(wp.min(x[0], x[1]), x[2])) // SUBPIXEL), 0)
-    xmax = wp.min(wp.max(wp.max(x[0], x[1]), x[2]) // SUBPIXEL, width - 1)
-    ymin = wp.max(-((-wp.min(wp.min(y[0], y[1]), y[2])) // SUBPIXEL), 0)
-    ymax = wp.min(wp.max(wp.max(y[0], y[1]), y[2]) // SUBPIXEL, height - 1)
+    xmin = wp.max(-((-wp.min(wp.min(x[0], x[1]), x[2])) // SUBPIXEL), target[0])
+    xmax = wp.min(wp.max(wp.max(x[0], x[1]), x[2]) // SUBPIXEL, target[1])
+    ymin = wp.max(-((-wp.min(wp.min(y[0], y[1]), y[2])) // SUBPIXEL), target[2])
+    ymax = wp.min(wp.max(wp.max(y[0], y[1]), y[2]) // SUBPIXEL, target[3])
     if xmin > xmax or ymin > ymax:
         return empty
     return wp.vec4i(xmin, xmax, ymin, ymax)
@@ -232,6 +233,7 @@ def setup_clipped(
     positions: wp.array(dtype=wp.vec3),
     width: int,
     height: int,
+    target: wp.vec4i,
     out: wp.array(dtype=ScreenTriangle),
     planes: wp.array(dtype=Planes),
     counts: wp.array(dtype=wp.int32),
@@ -240,7 +242,8 @@ def setup_clipped(
     capacity: int,
 ):
     """Clip a triangle that crosses planes of clipmask and set up its fan's visible pieces in
-    consecutive slots (first[face] the first of them)."""
+    consecutive slots (first[face] the first of them); width and height: the whole image's,
+    target: the pixels drawn (see bounds)."""
     half = wp.vec2(float(width) * 0.5, float(height) * 0.5)
     poly = Polygon()
     for k in range(3):
@@ -261,7 +264,7 @@ def setup_clipped(
     pieces = wp.int32(0)
     for i in range(2, n):
         x, y, finite = snapped(wins[i - 1], wins[i], wins[0])
-        box = bounds(x, y, finite, width, height)
+        box = bounds(x, y, finite, target)
         if box[0] <= box[1]:
             pieces += 1
     if pieces > 0:
@@ -272,7 +275,7 @@ def setup_clipped(
             ident = wp.uint32(face) << wp.uint32(SUB_BITS)
             for i in range(2, n):
                 x, y, finite = snapped(wins[i - 1], wins[i], wins[0])
-                box = bounds(x, y, finite, width, height)
+                box = bounds(x, y, finite, target)
                 if box[0] <= box[1]:
                     store(wins[i - 1], wins[i], wins[0], x, y, world_position(poly[i - 1]),
                           world_position(poly[i]), world_position(poly[0]), box,
@@ -287,6 +290,7 @@ def setup(
     positions: wp.array(dtype=wp.vec3),
     width: int,
     height: int,
+    target: wp.vec4i,
     out: wp.array(dtype=ScreenTriangle),
     planes: wp.array(dtype=Planes),
     counts: wp.array(dtype=wp.int32),
@@ -299,7 +303,9 @@ def setup(
 
     The pieces go to consecutive slots of this segment, first[face] the first of them; the
     count goes on past capacity, so that the host sees an overflow and retries with more room.
-    A triangle inside the view volume is drawn as given (not as a fan).
+    A triangle inside the view volume is drawn as given (not as a fan). width and height are
+    the whole image's; target (xmin, xmax, ymin, ymax) the pixels of it drawn (a tile's), so
+    a tile sees exactly the window coordinates and planes of the whole image.
     """
     face = wp.tid() + start
     c0 = vertex(positions[3 * face], camera)
@@ -312,15 +318,15 @@ def setup(
         return
     clipmask = m0 | m1 | m2
     if clipmask != 0:
-        setup_clipped(face, clipmask, c0, c1, c2, positions, width, height, out, planes,
-                      counts, first, segment, capacity)
+        setup_clipped(face, clipmask, c0, c1, c2, positions, width, height, target, out,
+                      planes, counts, first, segment, capacity)
         return
     half = wp.vec2(float(width) * 0.5, float(height) * 0.5)
     a = window(c0, half)
     b = window(c1, half)
     c = window(c2, half)
     x, y, finite = snapped(a, b, c)
-    box = bounds(x, y, finite, width, height)
+    box = bounds(x, y, finite, target)
     if box[0] > box[1]:
         return
     slot = wp.atomic_add(counts, segment, 1)

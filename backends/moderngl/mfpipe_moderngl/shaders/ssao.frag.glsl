@@ -19,6 +19,8 @@ uniform float epsilon2;       // SSAO_EPSILON * radius^2
 uniform float bias;
 uniform float intensity;
 uniform sampler2D directions;    // 360 x M: (cos phi, sin phi, alpha_j, 0) for k degrees, sample j
+uniform ivec2 origin;         // the image pixel of the target's pixel (0, 0): a tile's window
+uniform ivec2 image_size;     // the image's size; (x, y) and off screen are the image's
 
 out float ao;
 
@@ -34,16 +36,18 @@ void main() {
     vec3 n = surface_normal(int(centre.w) - 1, centre.xyz);
     float d = -dot(view_z, vec4(centre.xyz, 1.0));
     float r_px = radius_scale / max(d, 1e-30);
-    uint x = uint(pixel.x);
-    uint y = uint(pixel.y);
+    uint x = uint(pixel.x + origin.x);
+    uint y = uint(pixel.y + origin.y);
     uint h = ((3u * x) ^ (y + x * y)) * 10u;
     int degrees = int(h % 360u);
     vec2 size = vec2(textureSize(position_map, 0));
+    vec2 low = max(vec2(0.0), vec2(-origin));
+    vec2 high = min(size, vec2(image_size - origin));
     float total = 0.0;
     for (int j = 0; j < M; ++j) {
         vec4 direction = texelFetch(directions, ivec2(degrees, j), 0);
         vec2 q = vec2(pixel) + floor(direction.z * r_px * direction.xy + 0.5);
-        if (any(lessThan(q, vec2(0.0))) || any(greaterThanEqual(q, size))) {
+        if (any(lessThan(q, low)) || any(greaterThanEqual(q, high))) {
             continue;
         }
         vec4 other = texelFetch(position_map, ivec2(q), 0);

@@ -1,0 +1,103 @@
+"""Tiles of one image: each rendered through its window of the one camera, seamless.
+
+A tile's targets hold its pixels and a guard band around them; the plan of a tile is the
+image's plan with the targets' size and the window (mfpipe.contract.Plan.window) they cover.
+The backends draw the window with the image's window coordinates (warp: the image's snapped
+coordinates and planes, only the pixels of the window; moderngl: the viewport of the whole
+image offset by the window's origin), so the sub-pixel and lens offsets, already in the image's
+pixel units, give each pixel the samples of the untiled image. SSAO takes its rotation and its
+off-screen test from the image's pixel coordinates and reads the guard band (its largest
+radius on screen) for samples outside the tile. A shadow map does not depend on the camera:
+every tile renders the same one for the same frame (the same light sample), so the tiles agree.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from mfpipe.contract import Plan
+from mfpipe.plugins import Backend
+
+
+@dataclass(frozen=True)
+class Tile:
+    """A pixel rectangle of the image: column x, row y from the top row, its size."""
+
+    index: int
+    x: int
+    y: int
+    width: int
+    height: int
+
+
+def grid(size: tuple[int, int], tile: tuple[int, int]) -> list[Tile]:
+    """The tiles covering an image of size, row by row from the top (the last ones cropped)."""
+    width, height = size
+    tw, th = min(tile[0], width), min(tile[1], height)
+    rows = [(y, min(th, height - y)) for y in range(0, height, th)]
+    cols = [(x, min(tw, width - x)) for x in range(0, width, tw)]
+    return [
+        Tile(k, x, y, w, h)
+        for k, ((y, h), (x, w)) in enumerate((r, c) for r in rows for c in cols)
+    ]
+
+
+def guard_band(plan: Plan) -> int:
+    """Pixels around a tile its passes read: SSAO's largest radius on screen (its radius at
+    the near plane, nothing drawn is nearer), 0 without SSAO; at most the image's side."""
+    uniforms = plan.uniforms.get("ssao")
+    if not plan.has("ssao") or uniforms is None:
+        return 0
+    reach = float(uniforms["radius_scale"].value) / max(plan.camera.near, 1e-30)
+    return int(min(math.ceil(reach) + 1, max(plan.size)))
+
+
+def refusal(plan: Plan) -> str | None:
+    """Why this plan cannot be tiled, or None: stochastic rounding's noise is drawn per pixel of
+    the target, not of the image."""
+    if plan.rounding == "stochastic" and plan.accumulation_format != "rgba32f":
+        return "tiles need accumulation rounding nearest (stochastic noise is per target pixel)"
+    return None
+
+
+def buffer_size(tile: tuple[int, int], band: int) -> tuple[int, int]:
+    """The targets of a tile of this size with its guard band on every side."""
+    return tile[0] + 2 * band, tile[1] + 2 * band
+
+
+def tile_plan(plan: Plan, tile: Tile, band: int, buffer: tuple[int, int]) -> Plan:
+    """The image's plan drawing tile (and its band) into targets of size buffer."""
+    width, height = plan.size
+    bottom = height - tile.y - tile.height  # windows count rows from the bottom
+    window = (tile.x - band, bottom - band, width, height)
+    return dataclasses.replace(plan, size=buffer, window=window)
+
+
+def crop(pixels: np.ndarray, tile: Tile, band: int) -> np.ndarray:
+    """A tile's own pixels (top row first) of its targets' read-back (top row first)."""
+    top = pixels.shape[0] - band - tile.height
+    return pixels[top : top + tile.height, band : band + tile.width]
+
+
+def render_tile(
+    backend: Backend, plan: Plan, tile: Tile, band: int, frames: range | None = None
+) -> np.ndarray:
+    """The mean of frames (all n by default) of one tile, float32 (h, w, 4) top row first.
+
+    backend is open on a plan of the targets' size (tile_plan of any tile of this size); the
+    first frame of the block runs every pass, and the block is accumulated as a multi-frame
+    of its own (weights 1 / (k + 1)), so the whole range gives the untiled image's pixels.
+    """
+    frames = range(plan.frames) if frames is None else frames
+    width, height = backend.plan.size if backend.plan is not None else plan.size
+    backend.update(tile_plan(plan, tile, band, (width, height)))
+    for k, i in enumerate(frames):
+        dirty = plan.dirty(0 if k == 0 else i)
+        backend.render(plan.samples.frame(i), dirty)
+        backend.accumulate(1.0 / (k + 1))
+    backend.sync()
+    return np.ascontiguousarray(crop(backend.read("accumulated"), tile, band))
