@@ -17,6 +17,7 @@ import stat
 import tempfile
 import time
 from collections.abc import Iterator, Mapping
+from typing import Any
 from pathlib import Path
 
 import numpy as np
@@ -124,6 +125,28 @@ def atomic_path(path: Path) -> Iterator[Path]:
         raise
 
 
+def image_spec(
+    path: Path, width: int, height: int, channels: int, metadata: Mapping[str, object]
+) -> Any:
+    """The OpenImageIO spec of a file of path's format: pixel type, colour space, metadata
+    (each value as its str), compression."""
+    import OpenImageIO as oiio
+
+    suffix = path.suffix.lower()
+    spec = oiio.ImageSpec(width, height, channels, FORMATS[suffix])
+    spec.attribute("Software", "mfpipe")
+    spec.attribute("oiio:ColorSpace", COLOR_SPACES[FORMATS[suffix]])
+    spec.attribute("DateTime", _timestamp())  # "" writes none: same image, same bytes
+    for key, value in metadata.items():
+        spec.attribute(f"mfpipe:{key}", str(value))
+    spec.attribute("ImageDescription", " ".join(f"{k}={v}" for k, v in metadata.items()))
+    if suffix == ".exr":
+        spec.attribute("compression", "zip")
+    if suffix in LOSSY:
+        spec.attribute("compression", f"{LOSSY[suffix]}:{QUALITY}")
+    return spec
+
+
 def write_image(
     path: Path | str, image: np.ndarray, metadata: Mapping[str, object] | None = None
 ) -> Path:
@@ -138,18 +161,7 @@ def write_image(
     if suffix in LOSSY:
         pixels = pixels[..., :3]
     height, width, channels = pixels.shape
-    spec = oiio.ImageSpec(width, height, channels, FORMATS[suffix])
-    spec.attribute("Software", "mfpipe")
-    spec.attribute("oiio:ColorSpace", COLOR_SPACES[FORMATS[suffix]])
-    spec.attribute("DateTime", _timestamp())  # "" writes none: same image, same bytes
-    metadata = metadata or {}
-    for key, value in metadata.items():
-        spec.attribute(f"mfpipe:{key}", str(value))
-    spec.attribute("ImageDescription", " ".join(f"{k}={v}" for k, v in metadata.items()))
-    if suffix == ".exr":
-        spec.attribute("compression", "zip")
-    if suffix in LOSSY:
-        spec.attribute("compression", f"{LOSSY[suffix]}:{QUALITY}")
+    spec = image_spec(path, width, height, channels, metadata or {})
     with atomic_path(path) as tmp:
         out = oiio.ImageOutput.create(str(tmp))
         if out is None or not out.open(str(tmp), spec):

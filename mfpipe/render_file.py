@@ -13,6 +13,7 @@ right or bottom draws it beside the multi-frame in the same file, file as NAME.l
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -24,6 +25,7 @@ from mfpipe import legend, legend_panel, plugins
 from mfpipe.agreement import AgreementReport
 from mfpipe.convergence import StopRule
 from mfpipe.imageio import check_output, write_image
+from mfpipe.poster import Job, OnTile, render_poster, tiled_layout
 from mfpipe.profile import table as profile_table
 from mfpipe.scheduler import Renderer, run_metadata, with_overrides
 from mfpipe.srgb import srgb_to_linear
@@ -77,6 +79,8 @@ class Started:
     """'name (reason)' of each preferred backend before the one rendering that cannot start."""
     dropped: list[int]
     """Stages asked for beyond n: not written."""
+    tiled: bool = False
+    """Whether the render runs in tiles (progress by tile and frame)."""
 
 
 @dataclass(frozen=True)
@@ -98,6 +102,8 @@ class Written:
     agreement: AgreementReport | None
     profile: str | None
     """The per-pass profile table (mfpipe.profile.table) when profile was asked for."""
+    missing_tiles: list[int] = dataclasses.field(default_factory=list)
+    """A tiled render stopped early: the tiles (1-based, row by row) left transparent."""
 
     @property
     def agreed(self) -> bool:
@@ -121,18 +127,26 @@ def render_to_file(
     stop: StopRequests | None = None,
     started: Callable[[Started], None] | None = None,
     progress: OnFrame | None = None,
+    tile_progress: OnTile | None = None,
 ) -> Written:
     """Render and write the multi-frame (and the stages of save_frames, and their strip when
     more than one); OutputError before the backend starts for a path that cannot be written.
     stop: the caller's stop signals (see the module's docstring); started and progress are
-    called when the accumulation starts and after each frame."""
+    called when the accumulation starts and after each frame (tile_progress after each frame
+    of each tile of a tiled render, see mfpipe.poster)."""
     pipeline = with_overrides(pipeline, frames, size)
     output = Path(output) if output else pipeline.output.path
     requested = sorted(set(save_frames or []))
     for path in _outputs(pipeline, output, requested):
         check_output(path)
     stop = stop if stop is not None else StopRequests()  # never entered: no signal arrives
-    with Renderer(pipeline, backend, profile=profile, check_agreement=check_agreement) as renderer:
+    extras = {"save_frames": bool(requested), "check_agreement": bool(check_agreement)}
+    scene, tiled = tiled_layout(pipeline, backend, extras)
+    if tiled is not None:
+        return _render_tiled(pipeline, tiled, output, stop, started, tile_progress)
+    with Renderer(
+        pipeline, backend, profile=profile, check_agreement=check_agreement, scene=scene
+    ) as renderer:
         n = renderer.frames
         stages = [f for f in requested if f <= n]
         if started is not None:
@@ -246,4 +260,41 @@ def _finish(
         profile=profile_table(renderer.backend, times)
         if renderer.backend.profile and done
         else None,
+    )
+
+
+def _render_tiled(
+    pipeline: Pipeline,
+    job: Job,
+    output: Path,
+    stop: StopRequests,
+    started: Callable[[Started], None] | None,
+    progress: OnTile | None,
+) -> Written:
+    """Render in tiles streamed into output (mfpipe.poster); the frames written are n, or 0
+    when a stop signal came before the first tile finished (the file then all transparent)."""
+    plan = job.plan
+    if started is not None:
+        started(Started(job.backend.name, plan.size, plan.frames, [], [], tiled=True))
+    meta: dict[str, object] = {
+        "backend": job.backend.name,
+        "frames_planned": plan.frames,
+        "pipeline": pipeline_hash(pipeline),
+        "legend": legend.metadata(job.scene.keys),
+        "frames": plan.frames,
+    }
+    poster = render_poster(job.backend, plan, job.scene, job.tile, output, meta, stop, progress)
+    complete = not poster.missing
+    return Written(
+        output=output,
+        backend=job.backend.name,
+        frames=plan.frames if poster.done else 0,
+        planned=plan.frames,
+        frame_times=[poster.seconds / plan.frames] * (plan.frames if poster.done else 0),
+        complete=complete,
+        signal=stop.signum,
+        stop_rule=None,
+        agreement=None,
+        profile=None,
+        missing_tiles=poster.missing,
     )

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -46,14 +47,23 @@ def grid(size: tuple[int, int], tile: tuple[int, int]) -> list[Tile]:
     ]
 
 
-def guard_band(plan: Plan) -> int:
-    """Pixels around a tile its passes read: SSAO's largest radius on screen (its radius at
-    the near plane, nothing drawn is nearer), 0 without SSAO; at most the image's side."""
+MAX_BAND = 256
+"""The widest guard band drawn: past it a tile sees SSAO samples as off screen (a poster whose
+SSAO reaches farther on screen is not exact near tile borders; the reach is reported)."""
+
+
+def reach(plan: Plan) -> int:
+    """Pixels around a pixel its passes read: SSAO's largest radius on screen (its radius at
+    the near plane, nothing drawn is nearer), 0 without SSAO."""
     uniforms = plan.uniforms.get("ssao")
     if not plan.has("ssao") or uniforms is None:
         return 0
-    reach = float(uniforms["radius_scale"].value) / max(plan.camera.near, 1e-30)
-    return int(min(math.ceil(reach) + 1, max(plan.size)))
+    return math.ceil(float(uniforms["radius_scale"].value) / max(plan.camera.near, 1e-30)) + 1
+
+
+def guard_band(plan: Plan) -> int:
+    """The guard band a tile is drawn with: the reach, at most MAX_BAND."""
+    return min(reach(plan), MAX_BAND)
 
 
 def refusal(plan: Plan) -> str | None:
@@ -64,33 +74,53 @@ def refusal(plan: Plan) -> str | None:
     return None
 
 
-def buffer_size(tile: tuple[int, int], band: int) -> tuple[int, int]:
-    """The targets of a tile of this size with its guard band on every side."""
-    return tile[0] + 2 * band, tile[1] + 2 * band
+def buffer_size(size: tuple[int, int], tile: tuple[int, int], band: int) -> tuple[int, int]:
+    """The targets of a tile of this size with its guard band on every side, at most the
+    image of size (a window is moved inside the image, see window)."""
+    return min(tile[0] + 2 * band, size[0]), min(tile[1] + 2 * band, size[1])
+
+
+def window(size: tuple[int, int], tile: Tile, band: int, buffer: tuple[int, int]) -> tuple[
+    int, int
+]:
+    """The bottom-left image pixel (rows from the bottom) of a tile's targets: the tile less
+    its band, moved inside the image (the band is then wider on the inner side)."""
+    width, height = size
+    bottom = height - tile.y - tile.height  # windows count rows from the bottom
+    x = min(max(tile.x - band, 0), width - buffer[0])
+    y = min(max(bottom - band, 0), height - buffer[1])
+    return x, y
 
 
 def tile_plan(plan: Plan, tile: Tile, band: int, buffer: tuple[int, int]) -> Plan:
     """The image's plan drawing tile (and its band) into targets of size buffer."""
-    width, height = plan.size
-    bottom = height - tile.y - tile.height  # windows count rows from the bottom
-    window = (tile.x - band, bottom - band, width, height)
-    return dataclasses.replace(plan, size=buffer, window=window)
+    x, y = window(plan.size, tile, band, buffer)
+    return dataclasses.replace(plan, size=buffer, window=(x, y, *plan.size))
 
 
-def crop(pixels: np.ndarray, tile: Tile, band: int) -> np.ndarray:
+def crop(pixels: np.ndarray, plan: Plan, tile: Tile, band: int) -> np.ndarray:
     """A tile's own pixels (top row first) of its targets' read-back (top row first)."""
-    top = pixels.shape[0] - band - tile.height
-    return pixels[top : top + tile.height, band : band + tile.width]
+    buffer = pixels.shape[1], pixels.shape[0]
+    x, y = window(plan.size, tile, band, buffer)
+    top = (y + buffer[1]) - (plan.size[1] - tile.y)  # image rows above the tile in the targets
+    left = tile.x - x
+    return pixels[top : top + tile.height, left : left + tile.width]
 
 
 def render_tile(
-    backend: Backend, plan: Plan, tile: Tile, band: int, frames: range | None = None
+    backend: Backend,
+    plan: Plan,
+    tile: Tile,
+    band: int,
+    frames: range | None = None,
+    on_frame: Callable[[int], None] | None = None,
 ) -> np.ndarray:
     """The mean of frames (all n by default) of one tile, float32 (h, w, 4) top row first.
 
     backend is open on a plan of the targets' size (tile_plan of any tile of this size); the
     first frame of the block runs every pass, and the block is accumulated as a multi-frame
-    of its own (weights 1 / (k + 1)), so the whole range gives the untiled image's pixels.
+    of its own (weights 1 / (k + 1)), so the whole range gives the untiled image's pixels;
+    on_frame is called with the frames accumulated after each.
     """
     frames = range(plan.frames) if frames is None else frames
     width, height = backend.plan.size if backend.plan is not None else plan.size
@@ -99,5 +129,7 @@ def render_tile(
         dirty = plan.dirty(0 if k == 0 else i)
         backend.render(plan.samples.frame(i), dirty)
         backend.accumulate(1.0 / (k + 1))
+        if on_frame is not None:
+            on_frame(k + 1)
     backend.sync()
-    return np.ascontiguousarray(crop(backend.read("accumulated"), tile, band))
+    return np.ascontiguousarray(crop(backend.read("accumulated"), plan, tile, band))

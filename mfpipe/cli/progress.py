@@ -8,6 +8,7 @@ import time
 from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
+    from mfpipe.poster import TileProgress
     from mfpipe.render_file import Started
 
 PROGRESS_EVERY = 1.0
@@ -29,7 +30,7 @@ class Progress:
         """The run's frame count and label (backend, size); opens the bar on a terminal."""
         width, height = start.size
         self.total, self.label = start.frames, f"{start.backend} {width}x{height}"
-        if not self.quiet and sys.stderr.isatty():
+        if not self.quiet and sys.stderr.isatty() and not start.tiled:
             from tqdm import tqdm
 
             self.bar = tqdm(total=self.total, unit="frame", file=sys.stderr, desc=self.label)
@@ -47,6 +48,19 @@ class Progress:
                 file=sys.stderr,
                 flush=True,
             )
+
+    def tile(self, at: TileProgress) -> None:
+        """Report a tiled render's tile i/k and frame j/n, with the time left at the rate so
+        far (a line per PROGRESS_EVERY seconds, on a terminal too)."""
+        if self.quiet or time.monotonic() - self.last < PROGRESS_EVERY:
+            return
+        self.last = time.monotonic()
+        print(
+            f"{self.label}: tile {at.tile}/{at.tiles}, frame {at.frame}/{at.frames}, "
+            f"ETA {at.eta:.0f} s",
+            file=sys.stderr,
+            flush=True,
+        )
 
     def close(self) -> None:
         """End the bar (a no-op for line output)."""

@@ -28,6 +28,10 @@ def cmd_render(args: argparse.Namespace) -> int:
     from mfpipe.render_file import Started, render_to_file
 
     pipeline = scene_flags.apply(values.pipeline(args.pipeline, args.up), args)
+    if args.tile is not None:
+        pipeline = pipeline.model_copy(
+            update={"output": pipeline.output.model_copy(update={"tile": args.tile})}
+        )
     output = output_path(args.output, pipeline.output.path)
     replacing = output.is_file()
     progress = Progress(args.quiet)
@@ -51,6 +55,7 @@ def cmd_render(args: argparse.Namespace) -> int:
                 stop=stop,
                 started=started,
                 progress=progress.update,
+                tile_progress=progress.tile,
             )
         except Interrupted as exc:
             say(text.stopped_at_once_line(str(exc), stop.deferred, output))
@@ -59,6 +64,8 @@ def cmd_render(args: argparse.Namespace) -> int:
             progress.close()
     if written.signal is not None and not written.complete:
         say(text.interrupted_line(written))
+        if written.missing_tiles:
+            say(f"tiles missing (left transparent): {values.ranges(written.missing_tiles)}")
         return 128 + written.signal
     if replacing:
         say(f"note: replaced the existing {output}")
@@ -93,6 +100,13 @@ def register(add: AddCommand) -> None:
         help="override the frame count n; auto: stop by the error estimate",
     )
     p.add_argument("--size", type=values.size, help="override the output size, WxH")
+    p.add_argument(
+        "--tile",
+        type=values.tile,
+        metavar="WxH|auto|none",
+        help="render in tiles of WxH streamed into the file (output.tile; auto: when the "
+        "image does not fit memory)",
+    )
     p.add_argument(
         "--up",
         choices=("auto", "y", "z"),

@@ -24,6 +24,19 @@ def size(text: str) -> tuple[int, int]:
     return width, height
 
 
+def tile(text: str) -> str | tuple[int, int]:
+    """'auto', 'none' or '512x512' (each side in MIN_TILE..MAX_TARGET): output.tile."""
+    from mfpipe_schemas.pipeline import MAX_TARGET, MIN_TILE
+
+    if text in ("auto", "none"):
+        return text
+    width, height = size(text)
+    if not (MIN_TILE <= min(width, height) and max(width, height) <= MAX_TARGET):
+        message = f"{text!r}: each tile side must be {MIN_TILE} to {MAX_TARGET} pixels"
+        raise argparse.ArgumentTypeError(message)
+    return width, height
+
+
 def frames(text: str) -> int:
     """'64' -> 64, in 1..MAX_FRAMES (the schema's bounds for n)."""
     from mfpipe_schemas.pipeline import MAX_FRAMES
@@ -136,3 +149,14 @@ def pipeline(path: str | None, up: str | None = None) -> Pipeline:
     from mfpipe.loader import load
 
     return load(path)
+
+
+def ranges(numbers: list[int]) -> str:
+    """[1, 2, 3, 7] -> '1-3, 7'."""
+    parts: list[str] = []
+    for n in sorted(numbers):
+        if parts and parts[-1].split("-")[-1] == str(n - 1):
+            parts[-1] = f"{parts[-1].split('-')[0]}-{n}"
+        else:
+            parts.append(str(n))
+    return ", ".join(parts)

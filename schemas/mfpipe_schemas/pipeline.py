@@ -11,8 +11,12 @@ from mfpipe_schemas.common import OutputPath, Strict, parse_pair
 from mfpipe_schemas.effects import Effect
 from mfpipe_schemas.scene import Scene
 
-MAX_SIZE = 16384
-"""Largest output side in pixels."""
+MAX_SIZE = 32768
+"""Largest output side in pixels (beyond MAX_TARGET the image is rendered in tiles)."""
+MAX_TARGET = 16384
+"""Largest side of one render target: of an untiled image, of a tile and its guard band."""
+MIN_TILE = 16
+"""Smallest tile side in pixels."""
 MAX_FRAMES = 1 << 20
 """Largest multi-frame number n."""
 
@@ -39,6 +43,11 @@ class Accumulation(Strict):
         return self
 
 
+def _tile_pair(value: object) -> object:
+    """auto and none as they are, 'WxH' as a pair (parse_pair)."""
+    return value if value in ("auto", "none") else parse_pair(value)
+
+
 class Output(Strict):
     """The image to write and its size."""
 
@@ -51,6 +60,20 @@ class Output(Strict):
         validate_default=True,
         description="Output file, relative to the pipeline file's folder; the extension picks "
         "the format: .png (8-bit sRGB), .exr (linear float), .tif (16-bit sRGB).",
+    )
+    tile: Annotated[
+        Literal["auto", "none"]
+        | tuple[
+            Annotated[int, Field(ge=MIN_TILE, le=MAX_TARGET)],
+            Annotated[int, Field(ge=MIN_TILE, le=MAX_TARGET)],
+        ],
+        BeforeValidator(_tile_pair),
+    ] = Field(
+        "auto",
+        description="Render the image in tiles of [width, height] pixels (or 'WxH'), each "
+        "through its window of the one camera and streamed into the file, so memory holds a "
+        "tile, not the image; auto: tiles only when the untiled buffers would not fit the "
+        "backend's memory (or a side is over 16384), else untiled; none: never tiled.",
     )
     legend: Literal["none", "right", "bottom", "file"] = Field(
         "none",

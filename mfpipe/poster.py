@@ -1,0 +1,229 @@
+"""Posters: an image rendered tile by tile (mfpipe.tiles) and streamed into its file.
+
+Tiles run row by row from the top, each through all n frames (tiles outer, frames inner), so
+memory holds one tile's targets and one row of tiles in the file's pixel type, never the
+image in float. Each finished row of tiles goes into the file as scanlines (OpenImageIO, any
+format mfpipe writes), into a temporary file renamed over the output at the end. A stop
+signal ends the run after the tile in progress: the rows not rendered are written black and
+transparent, the metadata names the tiles missing.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+import warnings
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from mfpipe import tiles
+from mfpipe.contract import Plan, PreparedScene
+from mfpipe.errors import OutputError, PipelineError
+from mfpipe.imageio import LOSSY, atomic_path, encode, image_spec
+from mfpipe.plugins import Backend
+from mfpipe.plugins.memory import host_memory
+from mfpipe.stop_signals import StopRequests
+from mfpipe_schemas import Pipeline
+from mfpipe_schemas.pipeline import MAX_TARGET
+
+TILE_BUDGET = 1 << 30
+"""Bytes of one tile's targets that auto tiles aim at (the rest of the process stays small)."""
+HOST_SHARE = 0.5
+"""auto renders untiled while the untiled buffers need at most this share of the host's memory."""
+TILE_STEP = 256
+"""auto tile sides are multiples of this."""
+
+
+@dataclass(frozen=True)
+class TileProgress:
+    """Where a tiled render is: tile (1-based) of tiles, frame of frames, seconds so far."""
+
+    tile: int
+    tiles: int
+    frame: int
+    frames: int
+    seconds: float
+
+    @property
+    def eta(self) -> float:
+        """Seconds left at the rate so far."""
+        done = (self.tile - 1) * self.frames + self.frame
+        return self.seconds * (self.tiles * self.frames - done) / max(done, 1)
+
+
+OnTile = Callable[[TileProgress], None]
+"""Called after each frame of each tile."""
+
+
+def _need(backend: Backend, scene: PreparedScene, plan: Plan) -> int:
+    """The backend's estimate of the bytes open() allocates for plan (0 when it has none)."""
+    need = getattr(backend, "memory_need", None)
+    return int(need(scene, plan)) if need is not None else 0
+
+
+def layout(
+    pipeline: Pipeline, scene: PreparedScene, plan: Plan, backend: Backend
+) -> tuple[int, int] | None:
+    """The tile size to render in, or None for untiled: output.tile as given; auto tiles
+    when a side is over MAX_TARGET or the untiled buffers need over HOST_SHARE of the host's
+    memory, in tiles whose targets (guard band included) need about TILE_BUDGET."""
+    asked = pipeline.output.tile
+    if asked == "none":
+        return None
+    if asked != "auto":
+        return asked
+    limit = host_memory()
+    need = _need(backend, scene, plan)
+    fits = limit is None or need <= HOST_SHARE * limit[0]
+    if max(plan.size) <= MAX_TARGET and fits:
+        return None
+    width, height = plan.size
+    fixed = _need(backend, scene, dataclasses.replace(plan, size=(1, 1)))
+    per_pixel = max((need - fixed) / (width * height), 1.0)
+    side = int(math.sqrt(TILE_BUDGET / per_pixel)) - 2 * tiles.guard_band(plan)
+    side = max(TILE_STEP, side // TILE_STEP * TILE_STEP)
+    return min(side, width), min(side, height)
+
+
+def _pixels(image: np.ndarray, suffix: str) -> np.ndarray:
+    """Linear float pixels as the file stores them (see imageio.encode)."""
+    pixels = encode(image, suffix)
+    return pixels[..., :3] if suffix in LOSSY else pixels
+
+
+@dataclass
+class Poster:
+    """A tiled render's result: the tiles finished and those missing (1-based numbers)."""
+
+    done: list[int]
+    missing: list[int]
+    seconds: float
+
+
+def render_poster(
+    backend: Backend,
+    plan: Plan,
+    scene: PreparedScene,
+    tile: tuple[int, int],
+    output: Path,
+    meta: dict[str, object],
+    stop: StopRequests,
+    progress: OnTile | None = None,
+) -> Poster:
+    """Render plan in tiles of size tile on backend (not open) and write output row by row."""
+    import OpenImageIO as oiio
+
+    band = tiles.guard_band(plan)
+    buffer = tiles.buffer_size(plan.size, tile, band)
+    grid = tiles.grid(plan.size, tile)
+    width, height = plan.size
+    suffix = output.suffix.lower()
+    started = time.perf_counter()
+    done: list[int] = []
+    backend.open(scene, tiles.tile_plan(plan, grid[0], band, buffer))
+    try:
+        with atomic_path(output) as tmp:
+            meta = {**meta, "tiles": len(grid), "tile": f"{tile[0]}x{tile[1]}", "band": band}
+            out = oiio.ImageOutput.create(str(tmp))
+            spec = image_spec(output, width, height, 3 if suffix in LOSSY else 4, meta)
+            if out is None or not out.open(str(tmp), spec):
+                raise OutputError(f"{output}: cannot be written: {oiio.geterror()}")
+            try:
+                _rows(out, backend, plan, grid, band, suffix, stop, done, progress, started)
+            finally:
+                out.close()
+    finally:
+        backend.close()
+    missing = [t.index + 1 for t in grid if t.index + 1 not in done]
+    return Poster(done, missing, time.perf_counter() - started)
+
+
+def _rows(
+    out: object,
+    backend: Backend,
+    plan: Plan,
+    grid: list[tiles.Tile],
+    band: int,
+    suffix: str,
+    stop: StopRequests,
+    done: list[int],
+    progress: OnTile | None,
+    started: float,
+) -> None:
+    """Render the grid row of tiles by row of tiles and write each row's scanlines."""
+    width = plan.size[0]
+    rows = sorted({t.y for t in grid})
+    stop.deferred = True
+    for y in rows:
+        row = [t for t in grid if t.y == y]
+        band_rows = np.zeros((row[0].height, width, 3 if suffix in LOSSY else 4), np.float32)
+        for t in row:
+            if stop.signum is not None:
+                break
+            def frame(j: int, number: int = t.index + 1) -> None:
+                if progress is not None:
+                    elapsed = time.perf_counter() - started
+                    progress(TileProgress(number, len(grid), j, plan.frames, elapsed))
+
+            pixels = tiles.render_tile(backend, plan, t, band, None, frame)
+            band_rows[:, t.x : t.x + t.width] = pixels[..., : band_rows.shape[2]]
+            done.append(t.index + 1)
+        encoded = np.ascontiguousarray(_pixels(band_rows, suffix))
+        if not out.write_scanlines(y, y + row[0].height, 0, encoded):  # type: ignore[attr-defined]
+            raise OutputError(f"scanlines {y}..: {out.geterror()}")  # type: ignore[attr-defined]
+
+
+def refusal(pipeline: Pipeline, plan: Plan, extras: dict[str, bool]) -> str | None:
+    """Why this render cannot be tiled (extras: the render's options that need the whole
+    image, by name, True when asked for), or None."""
+    asked = [name for name, on in extras.items() if on]
+    if pipeline.frames == "auto":
+        asked.append("frames: auto")
+    if pipeline.output.legend in ("right", "bottom"):
+        asked.append(f"output.legend: {pipeline.output.legend}")
+    if asked:
+        return f"a tiled render has no whole image for {', '.join(asked)}"
+    return tiles.refusal(plan)
+
+
+@dataclass(frozen=True)
+class Job:
+    """A render that runs in tiles: its plan, scene, backend (not open) and tile size."""
+
+    plan: Plan
+    scene: PreparedScene
+    backend: Backend
+    tile: tuple[int, int]
+
+
+def tiled_layout(
+    pipeline: Pipeline, backend: str | list[str] | None, extras: dict[str, bool]
+) -> tuple[PreparedScene | None, Job | None]:
+    """The prepared scene (for the untiled render to reuse) and the tiled job, or None when
+    the render runs untiled (see layout); a PipelineError when tiles are needed but refused."""
+    from mfpipe.caller_warnings import Attributed
+    from mfpipe.plan import make_plan
+    from mfpipe.plugins import create
+    from mfpipe.prepare import prepare_scene
+
+    if pipeline.output.tile == "none":
+        return None, None
+    with Attributed():
+        scene = prepare_scene(pipeline.scene)
+    chosen = create(backend or pipeline.backends)
+    with warnings.catch_warnings():  # the render's own plan gives them
+        warnings.simplefilter("ignore")
+        plan = make_plan(pipeline, scene)
+    tile = layout(pipeline, scene, plan, chosen)
+    if tile is None:
+        return scene, None
+    reason = refusal(pipeline, plan, extras)
+    if reason is not None:
+        raise PipelineError(f"output.tile: {reason}")
+    with Attributed():
+        plan = make_plan(pipeline, scene)
+    return scene, Job(plan, scene, chosen, tile)
