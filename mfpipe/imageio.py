@@ -17,8 +17,8 @@ import stat
 import tempfile
 import time
 from collections.abc import Iterator, Mapping
-from typing import Any
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 

@@ -164,6 +164,7 @@ def _rows(
         for t in row:
             if stop.signum is not None:
                 break
+
             def frame(j: int, number: int = t.index + 1) -> None:
                 if progress is not None:
                     elapsed = time.perf_counter() - started
@@ -223,7 +224,7 @@ def tiled_layout(
         return scene, None
     reason = refusal(pipeline, plan, extras)
     if reason is not None:
-        raise PipelineError(f"output.tile: {reason}")
+        raise PipelineError("tiled render", [f"output.tile: {reason}"])
     with Attributed():
         plan = make_plan(pipeline, scene)
     return scene, Job(plan, scene, chosen, tile)

@@ -42,8 +42,7 @@ def grid(size: tuple[int, int], tile: tuple[int, int]) -> list[Tile]:
     rows = [(y, min(th, height - y)) for y in range(0, height, th)]
     cols = [(x, min(tw, width - x)) for x in range(0, width, tw)]
     return [
-        Tile(k, x, y, w, h)
-        for k, ((y, h), (x, w)) in enumerate((r, c) for r in rows for c in cols)
+        Tile(k, x, y, w, h) for k, ((y, h), (x, w)) in enumerate((r, c) for r in rows for c in cols)
     ]
 
 
@@ -80,9 +79,9 @@ def buffer_size(size: tuple[int, int], tile: tuple[int, int], band: int) -> tupl
     return min(tile[0] + 2 * band, size[0]), min(tile[1] + 2 * band, size[1])
 
 
-def window(size: tuple[int, int], tile: Tile, band: int, buffer: tuple[int, int]) -> tuple[
-    int, int
-]:
+def window(
+    size: tuple[int, int], tile: Tile, band: int, buffer: tuple[int, int]
+) -> tuple[int, int]:
     """The bottom-left image pixel (rows from the bottom) of a tile's targets: the tile less
     its band, moved inside the image (the band is then wider on the inner side)."""
     width, height = size

@@ -31,7 +31,7 @@ def tile(text: str) -> str | tuple[int, int]:
     if text in ("auto", "none"):
         return text
     width, height = size(text)
-    if not (MIN_TILE <= min(width, height) and max(width, height) <= MAX_TARGET):
+    if not (min(width, height) >= MIN_TILE and max(width, height) <= MAX_TARGET):
         message = f"{text!r}: each tile side must be {MIN_TILE} to {MAX_TARGET} pixels"
         raise argparse.ArgumentTypeError(message)
     return width, height

@@ -12,7 +12,7 @@ from typing import Annotated, Literal, get_args
 
 from pydantic import BaseModel, ConfigDict, Field, TypeAdapter, ValidationError
 
-from mfpipe_schemas.pipeline import MAX_SIZE
+from mfpipe_schemas.pipeline import MAX_TARGET
 
 MAX_DRAG = 10_000.0
 """Largest drag (pixels) one orbit or pan message may carry."""
@@ -86,8 +86,8 @@ class Viewport(Message):
     """The page's image area in CSS pixels: the render size follows it (capped)."""
 
     type: Literal["viewport"]
-    width: Annotated[int, Field(ge=1, le=MAX_SIZE)]
-    height: Annotated[int, Field(ge=1, le=MAX_SIZE)]
+    width: Annotated[int, Field(ge=1, le=MAX_TARGET)]
+    height: Annotated[int, Field(ge=1, le=MAX_TARGET)]
 
 
 class Reset(Message):

@@ -25,7 +25,7 @@ from mfpipe.viewer.redact import for_page
 from mfpipe.viewer.renderers import Renderers, fit, sized, startable
 from mfpipe.viewer.watch import merged
 from mfpipe_schemas import Pipeline
-from mfpipe_schemas.pipeline import MAX_SIZE
+from mfpipe_schemas.pipeline import MAX_TARGET
 
 log = logging.getLogger("mfpipe.viewer")
 
@@ -97,7 +97,7 @@ class View:
     @property
     def cap(self) -> tuple[int, int]:
         """The largest render size a page's viewport may ask for."""
-        return self.size or (MAX_SIZE, MAX_SIZE)
+        return self.size or (MAX_TARGET, MAX_TARGET)
 
     async def start(self) -> None:
         """Open the renderer (in the render thread) and read the camera it resolved."""

@@ -11,6 +11,7 @@ import numpy as np
 from mfpipe.contract import Frame, Plan, PreparedScene
 from mfpipe.conventions import ssao_directions
 from mfpipe_moderngl.context import Session, read_texture
+from mfpipe_moderngl.members import uniform
 from mfpipe_moderngl.raster import FACE_ROW_BITS
 from mfpipe_moderngl.uniforms import set_uniforms
 
@@ -57,8 +58,8 @@ class SSAOPass:
         """Obscurance of every pixel from the G-buffer's positions and the face normals."""
         set_uniforms(self.program, plan.uniforms[self.pass_name])
         ox, oy, width, height = plan.image
-        self.program["origin"].value = (ox, oy)
-        self.program["image_size"].value = (width, height)
+        uniform(self.program, "origin").value = (ox, oy)
+        uniform(self.program, "image_size").value = (width, height)
         self.directions.write(direction_table(frame["ssao"]).tobytes())
         self.geometry.position.use(0)
         self.geometry.faces.use(1)

@@ -387,7 +387,8 @@ class GeometryPass:
         self.launcher.pixels(resolve, height, width, [
             self.raster.keys, self.raster.planes, self.raster.first, self.scene.normals,
             self.scene.colors, self.scene.smooth.smooth, self.scene.corners,
-            self.scene.smooth.corner_normals, width, wp.vec2i(*plan.image[:2]), self.albedo, self.normal, self.position])
+            self.scene.smooth.corner_normals, width, wp.vec2i(*plan.image[:2]), self.albedo,
+            self.normal, self.position])
 
     def image(self, array: wp.array, channels: int) -> np.ndarray:
         """A G-buffer array as (H, W) or (H, W, channels) float32, window rows."""

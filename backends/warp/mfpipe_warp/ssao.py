@@ -37,8 +37,10 @@ def ssao(
     normal: wp.array(dtype=wp.vec3),
     width: int,
     height: int,
-    origin: wp.vec2i,
-    image: wp.vec2i,
+    origin_x: int,
+    origin_y: int,
+    image_width: int,
+    image_height: int,
     view_z: wp.vec4,
     radius_scale: float,
     radius2: float,
@@ -52,7 +54,7 @@ def ssao(
     start: int,
 ):
     """Obscurance of one pixel from the G-buffer (see the module docstring); the target's
-    pixel (0, 0) is pixel origin of an image of size image (a tile's window), whose pixel
+    pixel (0, 0) is the pixel (origin_x, origin_y) of the image (a tile's window), whose pixel
     coordinates the rotation and the off-screen test use."""
     i = wp.tid() + start
     centre = position[i]
@@ -65,16 +67,16 @@ def ssao(
     n = normal[i]
     d = -(view_z[0] * c[0] + view_z[1] * c[1] + view_z[2] * c[2] + view_z[3])
     r_px = radius_scale / wp.max(d, 1e-30)
-    xi = x + origin[0]
-    yi = y + origin[1]
+    xi = x + origin_x
+    yi = y + origin_y
     xu = wp.uint32(xi)
     yu = wp.uint32(yi)
     degree = int((((wp.uint32(3) * xu) ^ (yu + xu * yu)) * wp.uint32(10)) % wp.uint32(360))
     m = alpha.shape[0]
     left = float(wp.max(-xi, -x))
-    right = float(wp.min(image[0] - xi, width - x))
+    right = float(wp.min(image_width - xi, width - x))
     below = float(wp.max(-yi, -y))
-    above = float(wp.min(image[1] - yi, height - y))
+    above = float(wp.min(image_height - yi, height - y))
     total = wp.float32(0.0)
     for j in range(m):
         reach = alpha[j] * r_px
@@ -133,10 +135,9 @@ class SSAOPass:
         width, height = self.size
         ox, oy, image_width, image_height = plan.image
         self.launcher.pixels(ssao, height, width, [
-            g.position, g.normal, width, height, wp.vec2i(ox, oy),
-            wp.vec2i(image_width, image_height), u["view_z"], u["radius_scale"],
-            u["radius2"], u["epsilon2"], u["bias"], u["intensity"], self.cos_table,
-            self.sin_table, self.alpha, self.ao])
+            g.position, g.normal, width, height, ox, oy, image_width, image_height,
+            u["view_z"], u["radius_scale"], u["radius2"], u["epsilon2"], u["bias"],
+            u["intensity"], self.cos_table, self.sin_table, self.alpha, self.ao])
 
     def read(self, what: str) -> np.ndarray:
         """The obscurance (H, W), top row first."""

@@ -179,7 +179,7 @@ def bounds(x: wp.vec3i, y: wp.vec3i, finite: bool, target: wp.vec4i) -> wp.vec4i
     ymax = wp.min(wp.max(wp.max(y[0], y[1]), y[2]) // SUBPIXEL, target[3])
     if xmin > xmax or ymin > ymax:
         return empty
-    return wp.vec4i(xmin, xmax, ymin, ymax)
+    return wp.vec4i(xmin, xmax, ymin, ymax)  # type: ignore[call-overload]  # ints in a kernel
 
 
 @wp.func

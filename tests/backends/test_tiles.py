@@ -1,0 +1,143 @@
+"""Tiled rendering (mfpipe.tiles, mfpipe.poster): tiles give the untiled image's pixels.
+
+The default pipeline (all four effects) at 320x180 in 64x64 tiles: tile borders cross boxes
+and the ground where SSAO is dark, and the guard band carries SSAO's samples across them.
+warp draws a tile with the image's window coordinates and planes: bit-identical. moderngl
+(llvmpipe) sets up its planes relative to the target's origin, so interpolated values differ
+in the last bits and a discontinuous test (a shadow map compare, a coverage, SSAO's rounding
+of a sample offset) flips on a few pixels: bounded by one frame of one pixel (1 / n) there,
+on at most 0.1 % of the pixels, exact to 1e-6 elsewhere.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from mfpipe import poster, tiles
+from mfpipe.default import default_pipeline
+from mfpipe.errors import PipelineError
+from mfpipe.imageio import read_image
+from mfpipe.plugins import create
+from mfpipe.render_file import render_to_file
+from mfpipe.scheduler import Renderer
+from mfpipe.stop_signals import StopRequests
+
+SIZE, TILE, FRAMES = (320, 180), (64, 64), 8
+
+
+@pytest.fixture(scope="module")
+def untiled() -> dict[str, tuple[np.ndarray, np.ndarray, Renderer]]:
+    """Each backend's untiled multi-frame and obscurance, rendered once."""
+    return {}
+
+
+def _untiled(backend: str, cache: dict) -> tuple[np.ndarray, np.ndarray, object, object]:
+    """The untiled image, its ao, plan and scene (cached per backend)."""
+    if backend not in cache:
+        with Renderer(default_pipeline(), backend, frames=FRAMES, size=SIZE) as r:
+            r.run()
+            cache[backend] = (r.image(), r.image("ao"), r.plan, r.scene)
+    return cache[backend]
+
+
+def _tiled(backend: str, plan: object, scene: object, band: int) -> np.ndarray:
+    """The image assembled from render_tile of every tile."""
+    grid = tiles.grid(SIZE, TILE)
+    buffer = tiles.buffer_size(SIZE, TILE, band)
+    chosen = create(backend)
+    chosen.open(scene, tiles.tile_plan(plan, grid[0], band, buffer))  # type: ignore[arg-type]
+    image = np.zeros((SIZE[1], SIZE[0], 4), np.float32)
+    try:
+        for t in grid:
+            pixels = tiles.render_tile(chosen, plan, t, band)  # type: ignore[arg-type]
+            image[t.y : t.y + t.height, t.x : t.x + t.width] = pixels
+    finally:
+        chosen.close()
+    return image
+
+
+def test_tiles_give_the_untiled_image(backend: str, untiled: dict) -> None:
+    image, ao, plan, scene = _untiled(backend, untiled)
+    band = tiles.guard_band(plan)  # type: ignore[arg-type]
+    assert band == tiles.reach(plan) > 0  # type: ignore[arg-type]
+    corners = [(y, x) for y in range(64, 180, 64) for x in range(64, 320, 64)]
+    darkest = min(float(ao[y - 3 : y + 3, x - 3 : x + 3].min()) for y, x in corners)
+    assert darkest < 0.6, "no tile corner lies where SSAO is dark"
+    tiled = _tiled(backend, plan, scene, band)
+    difference = np.abs(tiled - image).max(axis=2)
+    if backend == "warp":
+        assert np.array_equal(tiled, image)
+    else:
+        assert np.mean(difference > 1e-6) <= 1e-3
+        assert difference.max() <= 1.0 / FRAMES
+
+
+@pytest.mark.warp
+def test_without_the_guard_band_ssao_seams_show(untiled: dict) -> None:
+    image, _, plan, scene = _untiled("warp", untiled)
+    seams = np.abs(_tiled("warp", plan, scene, 0) - image).max(axis=2) > 1e-3
+    assert seams.any()
+    rows, cols = np.nonzero(seams)
+    near_border = (np.minimum(rows % 64, 63 - rows % 64) < tiles.reach(plan)) | (  # type: ignore[arg-type]
+        np.minimum(cols % 64, 63 - cols % 64) < tiles.reach(plan)  # type: ignore[arg-type]
+    )
+    assert near_border.all()
+
+
+def test_grid_and_windows_cover_the_image() -> None:
+    grid = tiles.grid((100, 70), (32, 32))
+    assert [(t.x, t.y, t.width, t.height) for t in grid[:4]] == [
+        (0, 0, 32, 32), (32, 0, 32, 32), (64, 0, 32, 32), (96, 0, 4, 32)
+    ]  # fmt: skip
+    assert sum(t.width * t.height for t in grid) == 100 * 70
+    buffer = tiles.buffer_size((100, 70), (32, 32), 10)
+    assert buffer == (52, 52)
+    for t in grid:
+        x, y = tiles.window((100, 70), t, 10, buffer)
+        bottom = 70 - t.y - t.height
+        assert 0 <= x <= t.x and x + buffer[0] >= t.x + t.width
+        assert 0 <= y <= bottom and y + buffer[1] >= bottom + t.height
+        assert x + buffer[0] <= 100 and y + buffer[1] <= 70
+
+
+@pytest.mark.warp
+def test_cli_tiles_write_the_untiled_file_and_a_stop_leaves_tiles_out(tmp_path) -> None:
+    pipeline = default_pipeline()
+    whole = render_to_file(pipeline, tmp_path / "u.png", "warp", 2, (96, 54))
+    tiled_pipeline = pipeline.model_copy(
+        update={"output": pipeline.output.model_copy(update={"tile": (32, 32)})}
+    )
+    written = render_to_file(tiled_pipeline, tmp_path / "t.png", "warp", 2, (96, 54))
+    assert written.complete and not written.missing_tiles
+    a, meta = read_image(tmp_path / "t.png")
+    b, _ = read_image(whole.output)
+    assert np.array_equal(a, b) and meta["tiles"] == "6"
+    stop = StopRequests()
+
+    def after_first(at: poster.TileProgress) -> None:
+        if at.frame == at.frames:
+            stop.signum = 2
+
+    stopped = render_to_file(
+        tiled_pipeline, tmp_path / "s.png", "warp", 2, (96, 54), stop=stop,
+        tile_progress=after_first,
+    )  # fmt: skip
+    assert stopped.signal == 2 and not stopped.complete
+    assert stopped.missing_tiles == [2, 3, 4, 5, 6]
+    s, _ = read_image(tmp_path / "s.png")
+    assert np.array_equal(s[:32, :32], b[:32, :32])
+    assert not s[:32, 32:].any() and not s[32:].any()  # black and transparent
+
+
+@pytest.mark.warp
+def test_auto_tiles_only_what_does_not_fit(monkeypatch: pytest.MonkeyPatch) -> None:
+    pipeline = default_pipeline()
+    scene, job = poster.tiled_layout(pipeline, "warp", {})
+    assert job is None and scene is not None
+    monkeypatch.setattr(poster, "HOST_SHARE", 0.0)  # nothing fits: tiles
+    monkeypatch.setattr(poster, "TILE_BUDGET", 1 << 24)
+    _, job = poster.tiled_layout(pipeline, "warp", {})
+    assert job is not None and job.tile[0] % poster.TILE_STEP == 0
+    with pytest.raises(PipelineError, match=r"output.tile: .*save_frames"):
+        poster.tiled_layout(pipeline, "warp", {"save_frames": True})
