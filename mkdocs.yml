@@ -48,6 +48,7 @@ nav:
       - Voronoi maps: how-to/voronoi.md
       - Meshes: how-to/meshes.md
       - Legends and colours: how-to/legends.md
+      - Posters: how-to/posters.md
       - Projections: how-to/projections.md
       - The viewer: how-to/viewer.md
       - In a notebook: how-to/notebook.md

@@ -127,7 +127,8 @@ def render_poster(
     backend.open(scene, tiles.tile_plan(plan, grid[0], band, buffer))
     try:
         with atomic_path(output) as tmp:
-            meta = {**meta, "tiles": len(grid), "tile": f"{tile[0]}x{tile[1]}", "band": band}
+            meta = {**meta, "tiles": len(grid), "tile": f"{tile[0]}x{tile[1]}", "band": band,
+                    "reach": tiles.reach(plan)}  # fmt: skip
             out = oiio.ImageOutput.create(str(tmp))
             spec = image_spec(output, width, height, 3 if suffix in LOSSY else 4, meta)
             if out is None or not out.open(str(tmp), spec):
