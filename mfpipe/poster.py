@@ -1,9 +1,10 @@
 """Posters: an image rendered tile by tile (mfpipe.tiles) and streamed into its file.
 
 Tiles run row by row from the top, each through all n frames (tiles outer, frames inner), so
-memory holds one tile's targets and one row of tiles in the file's pixel type, never the
-image in float. Each finished row of tiles goes into the file as scanlines (OpenImageIO, any
-format mfpipe writes), into a temporary file renamed over the output at the end. A stop
+memory holds one tile's targets and one row of tiles in the file's pixel type (each tile is
+encoded as it finishes), never the image in float. Each finished row of tiles goes into the
+file as scanlines (OpenImageIO, any format mfpipe writes), into a temporary file renamed over
+the output at the end. A stop
 signal ends the run after the tile in progress: the rows not rendered are written black and
 transparent, the metadata names the tiles missing.
 """
@@ -23,7 +24,7 @@ import numpy as np
 from mfpipe import tiles
 from mfpipe.contract import Plan, PreparedScene
 from mfpipe.errors import OutputError, PipelineError
-from mfpipe.imageio import LOSSY, atomic_path, encode, image_spec
+from mfpipe.imageio import FORMATS, LOSSY, atomic_path, encode, image_spec
 from mfpipe.plugins import Backend
 from mfpipe.plugins.memory import host_memory
 from mfpipe.stop_signals import StopRequests
@@ -89,10 +90,22 @@ def layout(
     return min(side, width), min(side, height)
 
 
+STORED = {"uint8": np.uint8}
+"""The pixel types held as such: a row of tiles takes 1 byte a channel (16-bit TIFF stays
+float32, as OpenImageIO's own rounding to 16 bits differs from this one on a few values)."""
+
+
 def _pixels(image: np.ndarray, suffix: str) -> np.ndarray:
-    """Linear float pixels as the file stores them (see imageio.encode)."""
+    """Linear float pixels as the file stores them (see imageio.encode), 8-bit ones quantised
+    as OpenImageIO converts float (clamp(v * 255 + 0.5) truncated), so the bytes are those of
+    write_image."""
     pixels = encode(image, suffix)
-    return pixels[..., :3] if suffix in LOSSY else pixels
+    pixels = pixels[..., :3] if suffix in LOSSY else pixels
+    kind = STORED.get(FORMATS[suffix])
+    if kind is None:
+        return pixels
+    top = np.float32(np.iinfo(kind).max)
+    return np.clip(pixels * top + np.float32(0.5), 0, top).astype(kind)
 
 
 @dataclass
@@ -158,10 +171,11 @@ def _rows(
     """Render the grid row of tiles by row of tiles and write each row's scanlines."""
     width = plan.size[0]
     rows = sorted({t.y for t in grid})
+    blank = _pixels(np.zeros((1, 1, 4), np.float32), suffix)
     stop.deferred = True
     for y in rows:
         row = [t for t in grid if t.y == y]
-        band_rows = np.zeros((row[0].height, width, 3 if suffix in LOSSY else 4), np.float32)
+        band_rows = np.zeros((row[0].height, width, blank.shape[2]), blank.dtype)
         for t in row:
             if stop.signum is not None:
                 break
@@ -172,10 +186,9 @@ def _rows(
                     progress(TileProgress(number, len(grid), j, plan.frames, elapsed))
 
             pixels = tiles.render_tile(backend, plan, t, band, None, frame)
-            band_rows[:, t.x : t.x + t.width] = pixels[..., : band_rows.shape[2]]
+            band_rows[:, t.x : t.x + t.width] = _pixels(pixels, suffix)  # encoded: 1 copy
             done.append(t.index + 1)
-        encoded = np.ascontiguousarray(_pixels(band_rows, suffix))
-        if not out.write_scanlines(y, y + row[0].height, 0, encoded):  # type: ignore[attr-defined]
+        if not out.write_scanlines(y, y + row[0].height, 0, band_rows):  # type: ignore[attr-defined]
             raise OutputError(f"scanlines {y}..: {out.geterror()}")  # type: ignore[attr-defined]
 
 

@@ -113,6 +113,10 @@ def test_cli_tiles_write_the_untiled_file_and_a_stop_leaves_tiles_out(tmp_path) 
     a, meta = read_image(tmp_path / "t.png")
     b, _ = read_image(whole.output)
     assert np.array_equal(a, b) and meta["tiles"] == "6"
+    for suffix in (".tif", ".exr", ".jpg"):  # the same bytes as write_image's in each type
+        whole = render_to_file(pipeline, tmp_path / f"u{suffix}", "warp", 2, (96, 54))
+        render_to_file(tiled_pipeline, tmp_path / f"t{suffix}", "warp", 2, (96, 54))
+        assert np.array_equal(read_image(whole.output)[0], read_image(tmp_path / f"t{suffix}")[0])
     stop = StopRequests()
 
     def after_first(at: poster.TileProgress) -> None:
