@@ -79,12 +79,9 @@ def fill_rows(
     depths: wp.array(dtype=wp.uint32),
     depth_only: int,
 ):
-    """Depth-test the pixels of one triangle piece in rows ylo..yhi (inclusive; image rows,
-    the target's pixel (0, 0) being the image's origin).
-
-    Into keys (depth and triangle), or with depth_only into depths (the depth's bits alone:
-    for a depth map, which triangle won does not matter, and the test keeps the same maximum).
-    """
+    """Depth-test one triangle piece's pixels in image rows ylo..yhi (inclusive) of a target
+    whose pixel (0, 0) is image pixel origin: into keys (depth and triangle), or with
+    depth_only into depths (the depth's bits: for a depth map the winner does not matter)."""
     xlo = t.box[0]
     xhi = t.box[1]
     one = wp.int64(SUBPIXEL)
@@ -257,8 +254,7 @@ class Rasterizer:
                  depth_only: bool = False) -> None:
         self.launcher = launcher
         self.window = (0, 0, *size)
-        """(x, y, W, H): the buffer holds the pixels from (x, y) of a W x H image (a tile's
-        window, mfpipe.contract.Plan.window); the whole image by default."""
+        """(x, y, W, H): the buffer's pixels from (x, y) of a W x H image (Plan.window)."""
         self.device = launcher.device
         self.corners = corners
         self.faces = corners.shape[0] // 3
@@ -298,8 +294,7 @@ class Rasterizer:
         camera.plain = int(view is None)
         width, height = self.size
         ox, oy = self.window[:2]
-        origin = wp.vec2i(ox, oy)
-        launcher = self.launcher
+        origin, launcher = wp.vec2i(ox, oy), self.launcher
         while True:
             self.counts.zero_()
             launcher.run(partial(self._setup, camera), len(self.segments))
@@ -316,8 +311,7 @@ class Rasterizer:
                 target[start * width:stop * width].fill_(clear)  # each thread clears its rows
                 for slot0, count in pieces:
                     wp.launch(rasterize_band, dim=1, inputs=[
-                        self.tris, slot0, count, width, origin, start + oy, stop + oy,
-                        *targets],
+                        self.tris, slot0, count, width, origin, start + oy, stop + oy, *targets],
                         device=self.device)
 
             launcher.run(band, height, per_worker=BANDS_PER_WORKER)
@@ -332,7 +326,7 @@ class Rasterizer:
     def _setup(self, camera: Camera, first: int, last: int) -> None:
         """Transform, clip and set up the triangles of segments [first, last)."""
         width, height = self.size
-        ox, oy, image_width, image_height = self.window
+        ox, oy, image_width, image_height = self.window  # target: the pixels drawn
         target = wp.vec4i(ox, ox + width - 1, oy, oy + height - 1)
         for k in range(first, last):
             a, b = self.segments[k]

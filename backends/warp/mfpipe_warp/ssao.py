@@ -37,10 +37,7 @@ def ssao(
     normal: wp.array(dtype=wp.vec3),
     width: int,
     height: int,
-    origin_x: int,
-    origin_y: int,
-    image_width: int,
-    image_height: int,
+    origin_x: int, origin_y: int, image_width: int, image_height: int,  # the tile's window
     view_z: wp.vec4,
     radius_scale: float,
     radius2: float,
@@ -53,9 +50,8 @@ def ssao(
     ao: wp.array(dtype=float),
     start: int,
 ):
-    """Obscurance of one pixel from the G-buffer (see the module docstring); the target's
-    pixel (0, 0) is the pixel (origin_x, origin_y) of the image (a tile's window), whose pixel
-    coordinates the rotation and the off-screen test use."""
+    """Obscurance of one pixel from the G-buffer (see the module docstring), at image pixel
+    (x + origin_x, y + origin_y): the rotation and the off-screen test are the image's."""
     i = wp.tid() + start
     centre = position[i]
     if centre[3] == 0.0:

@@ -34,7 +34,7 @@ def usage_error(capsys: pytest.CaptureFixture[str], *argv: str) -> str:
 @pytest.mark.parametrize(
     ("argv", "named"),
     [
-        (["render", "--size", "-5x10"], "argument --size: '-5x10': each side must be 1 to 16384"),
+        (["render", "--size", "-5x10"], "argument --size: '-5x10': each side must be 1 to 32768"),
         (["render", "--size", "100000x100000"], "argument --size: '100000x100000'"),
         (["render", "--size", "12x"], "argument --size: '12x' is not WIDTHxHEIGHT"),
         (["render", "--frames", "0"], "argument --frames: 0 is not in 1..1048576"),
