@@ -139,6 +139,8 @@ def render_poster(
     done: list[int] = []
     backend.open(scene, tiles.tile_plan(plan, grid[0], band, buffer))
     try:
+        if backend.name == "moderngl":  # a tile is drawn through the whole image's viewport
+            backend.check_size("image (the viewport tiles are drawn through)", plan.size)  # type: ignore[attr-defined]
         with atomic_path(output) as tmp:
             meta = {**meta, "tiles": len(grid), "tile": f"{tile[0]}x{tile[1]}", "band": band,
                     "reach": tiles.reach(plan)}  # fmt: skip
