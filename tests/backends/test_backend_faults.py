@@ -223,9 +223,9 @@ def test_size_above_the_warp_limit_is_refused_before_allocating(monkeypatch) -> 
 
 
 def test_size_above_available_memory_is_a_clear_error(tmp_path: Path, backend: str) -> None:
-    """16384x16384 in a process capped at 6 GiB of address space (the memory is "available"
-    to it; llvmpipe draws in host memory): exit 1 with one line about memory, naming --size,
-    no traceback, nothing written."""
+    """16384x16384 untiled in a process capped at 6 GiB of address space (the memory is
+    "available" to it; llvmpipe draws in host memory): exit 1 with one line about memory,
+    naming --size, no traceback, nothing written."""
     out = tmp_path / "out.png"
     failed = mfpipe(
         "render",
@@ -236,6 +236,8 @@ def test_size_above_available_memory_is_a_clear_error(tmp_path: Path, backend: s
         backend,
         "--frames",
         "1",
+        "--tile",
+        "none",  # untiled (tile auto renders it in tiles, see test_tiles)
         "-q",
         limit_as=6 * 2**30,
     )

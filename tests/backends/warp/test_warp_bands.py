@@ -80,6 +80,7 @@ def test_band_loop_fills_what_a_thread_per_piece_fills(depth_only: bool) -> None
         pieces = [(k * target.capacity, int(n)) for k, n in enumerate(counts) if n > 0]
         assert pieces
         targets = [target.keys, target.depths, int(depth_only)]
+        origin = wp.vec2i(0, 0)  # the whole image
 
         def fill(launch) -> np.ndarray:
             out.fill_(0)
@@ -90,11 +91,11 @@ def test_band_loop_fills_what_a_thread_per_piece_fills(depth_only: bool) -> None
         band = 7  # rows per thread of the per-piece kernel: not a divisor of the height
         per_piece = fill(lambda slot0, count: wp.launch(
             raster.rasterize, dim=(count, -(-height // band)),
-            inputs=[target.tris, slot0, width, 0, band, height, *targets], device="cpu"))
+            inputs=[target.tris, slot0, width, origin, 0, band, height, *targets], device="cpu"))
         edges = [0, height // 3, height // 3 + 1, height // 2, height]  # uneven, one a row
         looped = fill(lambda slot0, count: [wp.launch(
             raster.rasterize_band, dim=1,
-            inputs=[target.tris, slot0, count, width, a, b, *targets], device="cpu")
+            inputs=[target.tris, slot0, count, width, origin, a, b, *targets], device="cpu")
             for a, b in pairwise(edges)])
         assert np.count_nonzero(per_piece) > 0.3 * per_piece.size
         np.testing.assert_array_equal(looped, per_piece)
