@@ -30,6 +30,10 @@ def cmd_render(args: argparse.Namespace) -> int:
     from mfpipe.render_file import Started, render_to_file
 
     pipeline = scene_flags.apply(values.pipeline(args.pipeline, args.up), args)
+    if args.tile is not None:
+        pipeline = pipeline.model_copy(
+            update={"output": pipeline.output.model_copy(update={"tile": args.tile})}
+        )
     output = output_path(args.output, pipeline.output.path)
     replacing = output.is_file()
     progress = Progress(args.quiet)
@@ -54,6 +58,7 @@ def cmd_render(args: argparse.Namespace) -> int:
                 started=started,
                 progress=progress.update,
                 scheduler=args.scheduler,
+                tile_progress=progress.tile,
             )
         except (SchedulerError, BlockError) as exc:
             say(f"mfpipe render: {exc}")
@@ -65,6 +70,8 @@ def cmd_render(args: argparse.Namespace) -> int:
             progress.close()
     if written.signal is not None and not written.complete:
         say(text.interrupted_line(written))
+        if written.missing_tiles:
+            say(f"tiles missing (left transparent): {values.ranges(written.missing_tiles)}")
         return 128 + written.signal
     if replacing:
         say(f"note: replaced the existing {output}")
@@ -100,10 +107,23 @@ def register(add: AddCommand) -> None:
     )
     p.add_argument("--size", type=values.size, help="override the output size, WxH")
     p.add_argument(
+        "--tile",
+        type=values.tile,
+        metavar="WxH|auto|none",
+        help="render in tiles of WxH streamed into the file (output.tile; auto: when the "
+        "image does not fit memory)",
+    )
+    p.add_argument(
         "--up",
         choices=("auto", "y", "z"),
         help="for a mesh file: the file axis that is up (auto: y for .obj, .gltf, .glb; z else)",
     )
+    _run_flags(p)
+    scene_flags.register(p)
+
+
+def _run_flags(p: argparse.ArgumentParser) -> None:
+    """The flags of how the render runs: a check, stages, a profile, a scheduler, quiet."""
     p.add_argument(
         "--check-agreement",
         nargs="?",
@@ -131,7 +151,6 @@ def register(add: AddCommand) -> None:
         help=values.SCHEDULER_HELP + "; the frames go to its workers in blocks, merged in order",
     )
     p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
-    scene_flags.register(p)
 
 
 HELP = f"""{fill(RULE)}

@@ -92,6 +92,7 @@ def ssao(
     height: int,
     view_x: wp.vec4,
     view_y: wp.vec4,
+    origin_x: int, origin_y: int, image_width: int, image_height: int,  # the tile's window
     view_z: wp.vec4,
     frame: wp.vec4,
     intensity: float,
@@ -99,7 +100,8 @@ def ssao(
     ao: wp.array(dtype=float),
     start: int,
 ):
-    """Occlusion of one pixel from the G-buffer (see the module docstring)."""
+    """Occlusion of one pixel from the G-buffer (see the module docstring), at image pixel
+    (x + origin_x, y + origin_y): the rotation and the off-screen test are the image's."""
     i = wp.tid() + start
     centre = position[i]
     if centre[3] == 0.0:
@@ -114,10 +116,16 @@ def ssao(
     t1 = tangent(n)
     t2 = wp.vec3(n[1] * t1[2] - n[2] * t1[1], n[2] * t1[0] - n[0] * t1[2],
                  n[0] * t1[1] - n[1] * t1[0])  # fmt: skip
-    xu = wp.uint32(x)
-    yu = wp.uint32(y)
+    xi = x + origin_x
+    yi = y + origin_y
+    xu = wp.uint32(xi)
+    yu = wp.uint32(yi)
     degree = int((((wp.uint32(3) * xu) ^ (yu + xu * yu)) * wp.uint32(10)) % wp.uint32(360))
-    limits = wp.vec4(float(-x), float(width - x), float(-y), float(height - y))
+    left = float(wp.max(-xi, -x))
+    right = float(wp.min(image_width - xi, width - x))
+    below = float(wp.max(-yi, -y))
+    above = float(wp.min(image_height - yi, height - y))
+    limits = wp.vec4(left, right, below, above)
     m = directions.shape[0]
     count = wp.int32(0)
     for j in range(m):
@@ -162,9 +170,10 @@ class SSAOPass:
         frame_values = wp.vec4(u["proj_scale"], u["step_length"], u["radius"], u["bias"])
         g = self.geometry
         width, height = self.size
+        ox, oy, image_width, image_height = plan.image
         self.launcher.pixels(ssao, height, width, [
-            g.position, g.normal, width, height, u["view_x"], u["view_y"], u["view_z"],
-            frame_values, u["intensity"], self.directions, self.ao])
+            g.position, g.normal, width, height, u["view_x"], u["view_y"], ox, oy, image_width,
+            image_height, u["view_z"], frame_values, u["intensity"], self.directions, self.ao])
 
     def read(self, what: str) -> np.ndarray:
         """The occlusion (H, W), top row first."""

@@ -51,8 +51,7 @@ def test_ao_stays_in_the_unit_range_and_exact_in_its_limits(backend: str, radius
         frames=FRAMES,
         output={"size": list(SIZE)},
     )
-    overflow = warns_if(radius == 1e20, "overflow encountered in cast", RuntimeWarning)
-    with warns_if(radius <= 1e-3, SUBPIXEL), overflow:
+    with warns_if(radius <= 1e-3, SUBPIXEL):
         ao = ao_frames(pipeline, backend)
     assert np.all(np.isfinite(ao))
     assert ao.min() >= 0.0 and ao.max() <= 1.0

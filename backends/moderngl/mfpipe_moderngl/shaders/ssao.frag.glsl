@@ -22,6 +22,8 @@ uniform float radius;
 uniform float bias;
 uniform float intensity;
 uniform sampler2D directions;    // 360 x M: (a, b, c, 0) for k degrees, sample j
+uniform ivec2 origin;         // the image pixel of the target's pixel (0, 0): a tile's window
+uniform ivec2 image_size;     // the image's size; (x, y) and off screen are the image's
 
 out float ao;
 
@@ -37,7 +39,7 @@ float dot3(vec3 a, vec3 b) {
     return s;
 }
 
-bool occluded(vec3 c, vec3 n, vec3 w, float up, vec2 centre, ivec2 pixel, vec2 size) {
+bool occluded(vec3 c, vec3 n, vec3 w, float up, vec2 centre, ivec2 pixel, vec2 low, vec2 high) {
     for (int k = 0; k < STEPS; ++k) {
         precise float t = (float(k) + 0.5) * step_length;
         if (!(t * up > bias)) {
@@ -47,7 +49,7 @@ bool occluded(vec3 c, vec3 n, vec3 w, float up, vec2 centre, ivec2 pixel, vec2 s
         float d = -row(view_z, p);
         precise vec2 s = vec2(proj_scale * row(view_x, p) / d, proj_scale * row(view_y, p) / d);
         vec2 q = vec2(pixel) + floor((s - centre) + 0.5);
-        if (!(d > 0.0 && all(greaterThanEqual(q, vec2(0.0))) && all(lessThan(q, size)))) {
+        if (!(d > 0.0 && all(greaterThanEqual(q, low)) && all(lessThan(q, high)))) {
             continue;
         }
         vec4 other = texelFetch(position_map, ivec2(q), 0);
@@ -73,15 +75,17 @@ void main() {
     vec3 e = abs(n.z) < 0.9 ? vec3(-n.y, n.x, 0.0) : vec3(0.0, -n.z, n.y);
     vec3 t1 = e / sqrt(dot3(e, e));
     precise vec3 t2 = vec3(n.y * t1.z - n.z * t1.y, n.z * t1.x - n.x * t1.z, n.x * t1.y - n.y * t1.x);
-    uint x = uint(pixel.x);
-    uint y = uint(pixel.y);
+    uint x = uint(pixel.x + origin.x);
+    uint y = uint(pixel.y + origin.y);
     int degrees = int((((3u * x) ^ (y + x * y)) * 10u) % 360u);
     vec2 size = vec2(textureSize(position_map, 0));
+    vec2 low = max(vec2(0.0), vec2(-origin));
+    vec2 high = min(size, vec2(image_size - origin));
     int count = 0;
     for (int j = 0; j < M; ++j) {
         vec4 abc = texelFetch(directions, ivec2(degrees, j), 0);
         precise vec3 w = (abc.x * t1 + abc.y * t2) + abc.z * n;
-        if (occluded(c, n, w, abc.z, screen, pixel, size)) {
+        if (occluded(c, n, w, abc.z, screen, pixel, low, high)) {
             count += 1;
         }
     }
