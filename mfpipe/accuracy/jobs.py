@@ -27,7 +27,7 @@ from mfpipe.loader import load
 from mfpipe.scheduler import Renderer
 from mfpipe_schemas import Pipeline
 
-STUDY_VERSION = "3"
+STUDY_VERSION = "4"
 """Bump when what a job computes changes, so cached job rows (OUT/jobs/) are not reused."""
 MODES = ("own", "prefix")
 TIMING_COLUMNS = (
@@ -36,9 +36,13 @@ TIMING_COLUMNS = (
     "frame_ms_min",
     "frame_ms_max",
     "frame_relative",
+    "frame_relative_min",
+    "frame_relative_max",
     "repeats",
 )
-"""What the timing phase adds to each row (None until it ran)."""
+"""What the timing phase adds to each row (None until it ran); frame_relative_min and _max are
+the spread of frame_relative over the repeats: configurations whose spreads overlap cannot be
+ranked by frame time."""
 COLUMNS = (
     "stack",
     "backend",

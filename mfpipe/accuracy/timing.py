@@ -5,14 +5,15 @@ after every job has finished and with nothing else of the study running: each di
 configuration (backend and pipeline data; the frame count aside, since a frame's cost does not
 depend on n) once per round, `repeats` rounds, every other round in reverse order so that drift
 hits all alike. A measurement opens a Renderer (its set-up: scene preparation, planning, the
-backend's open), renders WARM frames, then times a block of frames long enough to read
-(steady-state frames; a plan of n = 1, such as `off`, is timed by restarting its one frame,
-the restarts not counted). A run of n frames is modelled as setup + n * frame, which a few full
-runs check (`model_check`). A fixed calibration configuration (the pipeline without effects)
-is measured before every CALIBRATE_EVERY configurations and at the end of each round; every
-frame time is also given relative to the calibration's, interpolated to when it was taken,
-which cancels the machine's drift. The load average before and after is recorded, and a run
-whose load exceeded the cores is marked `loaded`.
+backend's open), renders WARM frames, then times PAIRS blocks of frames (steady-state frames;
+a plan of n = 1, such as `off`, is timed by restarting its one frame, the restarts not
+counted). A fixed calibration configuration (the pipeline without effects) stays open for the
+whole phase and a block of it is timed before and after every block of the configuration
+(C, A, C, A, ..., C): each block's frame time over the mean of the calibration blocks either
+side of it, milliseconds apart, cancels the machine's drift and most of other processes'
+load, and the median of those ratios is the measurement's `frame_relative`. A run of n frames
+is modelled as setup + n * frame, which a few full runs check (`model_check`). The load average
+before and after is recorded, and a run whose load exceeded the cores is marked `loaded`.
 """
 
 from __future__ import annotations
@@ -32,12 +33,12 @@ from mfpipe.loader import load
 from mfpipe.scheduler import Renderer
 
 WARM = 2
-"""Frames rendered before a block is timed."""
-BLOCK_SECONDS = 0.05
+"""Frames rendered before a configuration's blocks are timed (and after every restart)."""
+PAIRS = 4
+"""Blocks of a configuration timed per measurement, each between two calibration blocks."""
+BLOCK_SECONDS = 0.02
 """A timed block lasts at least this long (within MIN_BLOCK..MAX_BLOCK frames)."""
-MIN_BLOCK, MAX_BLOCK = 8, 256
-CALIBRATE_EVERY = 4
-"""Configurations between two measurements of the calibration configuration."""
+MIN_BLOCK, MAX_BLOCK = 2, 64
 REPEATS = 3
 
 
@@ -56,10 +57,12 @@ class Config:
 
 @dataclass(frozen=True)
 class Sample:
-    """One measurement: set-up seconds, seconds per frame, the block's frames and when."""
+    """One measurement: set-up seconds, seconds per frame (median of its blocks), the median
+    ratio of its blocks to the calibration blocks around them, the block's frames and when."""
 
     setup: float
     frame: float
+    relative: float
     block: int
     at: float
 
@@ -78,34 +81,82 @@ def calibration(data: dict, backend: str) -> Config:
     return Config(backend, {**data, "effects": []})
 
 
-def _per_frame(renderer: Renderer, count: int) -> float:
-    """Seconds per frame over count frames (an n = 1 plan's one frame restarted each time, the
-    restarts left out of the time: a run of that plan renders its frame once, not restarts)."""
-    if renderer.frames > 1:
-        started = time.perf_counter()
-        renderer.step(count)
-        return (time.perf_counter() - started) / count
-    total = 0.0
-    for _ in range(count):
+def _open(config: Config) -> tuple[Renderer, float]:
+    """A Renderer of the configuration with frames for WARM and PAIRS blocks, and its set-up
+    seconds (scene preparation, planning, the backend's open)."""
+    started = time.perf_counter()
+    renderer = Renderer({**config.data, "frames": WARM + PAIRS * MAX_BLOCK}, config.backend)
+    return renderer, time.perf_counter() - started
+
+
+def per_frame(renderer: Renderer, count: int) -> float:
+    """Seconds per frame over count steady-state frames: an n = 1 plan's one frame restarted
+    each time, the restarts left out of the time (a run of that plan renders its frame once,
+    not restarts); a multi-frame that would run out of frames restarts first, untimed, and
+    warms up again."""
+    if renderer.frames == 1:
+        total = 0.0
+        for _ in range(count):
+            renderer.restart()
+            started = time.perf_counter()
+            renderer.step(1)
+            total += time.perf_counter() - started
+        return total / count
+    if renderer.frame + count > renderer.frames:
         renderer.restart()
-        started = time.perf_counter()
-        renderer.step(1)
-        total += time.perf_counter() - started
-    return total / count
+        renderer.step(WARM)
+    started = time.perf_counter()
+    renderer.step(count)
+    return (time.perf_counter() - started) / count
 
 
-def measure(config: Config) -> Sample:
-    """Open the configuration, render WARM frames, then time a block of frames."""
+def block_size(estimate: float) -> int:
+    """Frames of a block lasting about BLOCK_SECONDS at estimate seconds per frame."""
+    return min(MAX_BLOCK, max(MIN_BLOCK, math.ceil(BLOCK_SECONDS / max(estimate, 1e-9))))
+
+
+class Calibrator:
+    """The calibration configuration, open for the whole phase: one block of it is timed on
+    each call (use as a context manager)."""
+
+    def __init__(self, config: Config) -> None:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            self.renderer, self.setup = _open(config)
+            self.block = block_size(per_frame(self.renderer, WARM))
+        self.config = config
+        self.times: list[float] = []
+        """Every block's seconds per frame, in order."""
+
+    def __call__(self) -> float:
+        """Seconds per frame of one calibration block (kept in times)."""
+        self.times.append(per_frame(self.renderer, self.block))
+        return self.times[-1]
+
+    def __enter__(self) -> Calibrator:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.renderer.close()
+
+
+def measure(config: Config, calibrate: Callable[[], float]) -> Sample:
+    """Open the configuration, render WARM frames, then time PAIRS blocks, each between two
+    blocks of the calibration (calibrate() times one and returns its seconds per frame)."""
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # n = 1 plans and format notes: the jobs report them
-        started = time.perf_counter()
-        renderer = Renderer({**config.data, "frames": WARM + MAX_BLOCK}, config.backend)
-        setup = time.perf_counter() - started
+        renderer, setup = _open(config)
         with renderer:
-            estimate = _per_frame(renderer, WARM)
-            block = min(MAX_BLOCK, max(MIN_BLOCK, math.ceil(BLOCK_SECONDS / max(estimate, 1e-9))))
-            frame = _per_frame(renderer, block)
-    return Sample(setup, frame, block, time.perf_counter())
+            block = block_size(per_frame(renderer, WARM))
+            around = [calibrate()]
+            mine = []
+            for _ in range(PAIRS):
+                mine.append(per_frame(renderer, block))
+                around.append(calibrate())
+    ratios = [m * 2 / (a + b) for m, a, b in zip(mine, around, around[1:], strict=False)]
+    return Sample(
+        setup, statistics.median(mine), statistics.median(ratios), block, time.perf_counter()
+    )
 
 
 def full_run(config: Config, frames: int) -> float:
@@ -159,27 +210,20 @@ class Machine:
         }
 
 
-def _relative(sample: Sample, calibrations: list[Sample]) -> float:
-    """The sample's frame time over the calibration's, interpolated linearly in time between
-    the calibration measurements around it."""
-    before = [c for c in calibrations if c.at <= sample.at] or calibrations[:1]
-    after = [c for c in calibrations if c.at > sample.at] or calibrations[-1:]
-    a, b = before[-1], after[0]
-    if b.at == a.at:
-        return sample.frame / a.frame
-    share = (sample.at - a.at) / (b.at - a.at)
-    return sample.frame / (a.frame + share * (b.frame - a.frame))
-
-
-def summary(samples: list[Sample], calibrations: list[Sample]) -> dict:
-    """The timing columns of a configuration from its samples."""
+def summary(samples: list[Sample]) -> dict:
+    """The timing columns of a configuration from its samples: set-up and frame times (median,
+    min, max over the repeats) and its frame time relative to the calibration (median, and the
+    min and max over the repeats: its spread, which says which others it cannot be told from)."""
     frames = [1000 * s.frame for s in samples]
+    relative = [s.relative for s in samples]
     return {
         "setup_seconds": statistics.median(s.setup for s in samples),
         "frame_ms_median": statistics.median(frames),
         "frame_ms_min": min(frames),
         "frame_ms_max": max(frames),
-        "frame_relative": statistics.median(_relative(s, calibrations) for s in samples),
+        "frame_relative": statistics.median(relative),
+        "frame_relative_min": min(relative),
+        "frame_relative_max": max(relative),
         "repeats": len(samples),
     }
 
@@ -198,37 +242,42 @@ def time_configurations(
     repeats: int = REPEATS,
     stop: Callable[[], bool] = lambda: False,
 ) -> Timings:
-    """Time every configuration `repeats` times, interleaved, with the calibration between;
-    stop() is asked between measurements (True: return at once, meta["interrupted"] set)."""
+    """Time every configuration `repeats` times, interleaved, each block between calibration
+    blocks; stop() is asked between measurements (True: return at once, meta["interrupted"]
+    set)."""
     machine = Machine()
-    first = measure(calibrate)  # the process's first open (context, shaders): not a sample
     samples: dict[str, list[Sample]] = {key: [] for key in configs}
-    calibrations: list[Sample] = []
     order = list(configs)
-    for round_ in range(repeats):
-        for i, key in enumerate(order if round_ % 2 == 0 else order[::-1]):
-            if stop():
-                return Timings(meta={"interrupted": True})
-            if i % CALIBRATE_EVERY == 0:
-                calibrations.append(measure(calibrate))
-            samples[key].append(measure(configs[key]))
-        calibrations.append(measure(calibrate))
-    columns = {key: summary(mine, calibrations) for key, mine in samples.items()}
+    with Calibrator(calibrate) as calibrator:
+        measure(calibrate, calibrator)  # the first open of another renderer: not a sample
+        for round_ in range(repeats):
+            for key in order if round_ % 2 == 0 else order[::-1]:
+                if stop():
+                    return Timings(meta={"interrupted": True})
+                samples[key].append(measure(configs[key], calibrator))
+    blocks = [1000 * t for t in calibrator.times]
     meta = {
         "repeats": repeats,
+        "pairs": PAIRS,
         "configurations": len(configs),
         "calibration": {
             "settings": settings(calibrate.data),
-            **summary(calibrations, calibrations),
+            "setup_seconds": calibrator.setup,
+            "frame_ms_median": statistics.median(blocks),
+            "frame_ms_min": min(blocks),
+            "frame_ms_max": max(blocks),
+            "blocks": len(blocks),
         },
-        "first_setup_seconds": first.setup,
     }
-    return Timings(columns, {**meta, "machine": machine.summary()})
+    return Timings(
+        {key: summary(mine) for key, mine in samples.items()},
+        {**meta, "machine": machine.summary()},
+    )
 
 
 MODEL_CHECKS = 3
 """Configurations whose full runs check the model setup + n * frame."""
-CHECK_SECONDS = 2.0
+CHECK_SECONDS = 1.0
 """A full run of the check is at most this long (modelled): fewer frames for a slow one."""
 
 

@@ -16,21 +16,51 @@ PLAIN = {"effects": [], "accumulation": {"format": "rgba32f", "rounding": "neare
 
 class FakeClock:
     """Measurements of fake configurations: each config's frame time is its `cost` times the
-    machine's speed, which drifts by `drift` per measurement; the order they were taken in."""
+    machine's speed, which drifts by `drift` per measurement (the calibration's blocks around
+    a measurement at the speed of that moment); the order they were taken in."""
 
     def __init__(self, drift: float = 0.0) -> None:
         self.drift, self.now, self.order = drift, 0.0, []
 
-    def measure(self, config: Config) -> Sample:
+    def calibrator(self, config: Config) -> FakeCalibrator:
+        return FakeCalibrator(self, config)
+
+    def measure(self, config: Config, calibrate) -> Sample:
         self.now += 1.0
         self.order.append(config.data["name"])
         speed = 1.0 + self.drift * self.now
+        frame = config.data["cost"] * speed
+        around = calibrate()
         return Sample(
             setup=0.01 * config.data["cost"],
-            frame=config.data["cost"] * speed,
+            frame=frame,
+            relative=frame / around,
             block=8,
             at=self.now,
         )
+
+
+class FakeCalibrator:
+    """The calibration of a FakeClock: cost 1 at the clock's current speed."""
+
+    def __init__(self, clock: FakeClock, config: Config) -> None:
+        self.clock, self.config, self.setup, self.times = clock, config, 0.01, []
+
+    def __call__(self) -> float:
+        self.times.append(1.0 + self.clock.drift * self.clock.now)
+        return self.times[-1]
+
+    def __enter__(self) -> FakeCalibrator:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        pass
+
+
+def faked(monkeypatch, clock: FakeClock) -> None:
+    """The timing phase measuring with the clock's fakes."""
+    monkeypatch.setattr(timing, "measure", clock.measure)
+    monkeypatch.setattr(timing, "Calibrator", clock.calibrator)
 
 
 def fakes(*costs: float) -> dict[str, Config]:
@@ -50,47 +80,56 @@ def test_configurations_are_distinct_across_sweeps_and_frame_counts() -> None:
     assert {Config(j.backend, j.data).key for j in jobs} == set(configs)
 
 
-def test_rounds_are_interleaved_and_the_calibration_brackets_them(monkeypatch) -> None:
-    """Every round measures every configuration once, every other round in reverse order, with
-    the calibration before each CALIBRATE_EVERY configurations and at the end of the round."""
+def test_rounds_are_interleaved_in_alternating_order(monkeypatch) -> None:
+    """Every round measures every configuration once, every other round in reverse order,
+    after one untimed measurement of the calibration (the first open of a second renderer)."""
     clock = FakeClock()
-    monkeypatch.setattr(timing, "measure", clock.measure)
+    faked(monkeypatch, clock)
     configs = fakes(1.0, 2.0, 3.0, 4.0, 5.0)
     cal = Config("b", {"name": "cal", "cost": 1.0, **PLAIN})
     result = timing.time_configurations(configs, cal, repeats=2)
     names = ["c0", "c1", "c2", "c3", "c4"]
-    first = ["cal", *names[:4], "cal", names[4], "cal"]
-    second = ["cal", *names[::-1][:4], "cal", names[::-1][4], "cal"]
-    assert clock.order == ["cal", *first, *second]  # the first is the process's cold open
+    assert clock.order == ["cal", *names, *names[::-1]]
     assert {c["repeats"] for c in result.columns.values()} == {2}
     assert result.meta["configurations"] == 5 and result.meta["repeats"] == 2
 
 
-def test_relative_times_cancel_the_machines_drift(monkeypatch) -> None:
-    """The machine slows down by half over the phase: seconds per frame spread, but every
-    configuration's time relative to the calibration (interpolated to when it was measured)
-    stays its cost ratio, and the ranking by either is the same."""
-    clock = FakeClock(drift=0.02)
-    monkeypatch.setattr(timing, "measure", clock.measure)
+def test_relative_times_cancel_the_machines_speed_changes(monkeypatch) -> None:
+    """The machine's speed jumps between measurements (by up to 2x, as other processes come
+    and go): seconds per frame spread, but every configuration's time relative to the
+    calibration blocks around it stays its cost ratio, with no spread, and the ranking by it
+    is the ranking by cost."""
+    clock = FakeClock()
+    speeds = iter([1.0, 1.9, 1.2, 2.0, 1.0, 1.5] * 4)
+    original = clock.measure
+
+    def jumping(config: Config, calibrate) -> Sample:
+        clock.drift = next(speeds) - 1.0
+        clock.now = 0.0  # measure adds one: speed = 1 + drift
+        return original(config, calibrate)
+
+    monkeypatch.setattr(timing, "measure", jumping)
+    monkeypatch.setattr(timing, "Calibrator", clock.calibrator)
     configs = fakes(1.0, 2.0, 4.0, 8.0, 3.0, 0.5)
     cal = Config("b", {"name": "cal", "cost": 1.0, **PLAIN})
     columns = timing.time_configurations(configs, cal, repeats=3).columns
     for config in configs.values():
         got = columns[config.key]
         assert got["frame_relative"] == pytest.approx(config.data["cost"], rel=1e-9)
+        assert got["frame_relative_min"] == pytest.approx(got["frame_relative_max"], rel=1e-9)
         assert got["frame_ms_max"] > got["frame_ms_min"]
-    by_ms = sorted(configs, key=lambda k: columns[k]["frame_ms_median"])
-    assert by_ms == sorted(configs, key=lambda k: columns[k]["frame_relative"])
+    by_cost = sorted(configs, key=lambda k: configs[k].data["cost"])
+    assert by_cost == sorted(configs, key=lambda k: columns[k]["frame_relative"])
 
 
 def test_a_stop_request_ends_the_phase_between_measurements(monkeypatch) -> None:
     clock = FakeClock()
-    monkeypatch.setattr(timing, "measure", clock.measure)
+    faked(monkeypatch, clock)
     asked = iter([False, False, True])
     cal = Config("b", {"name": "cal", "cost": 1.0, **PLAIN})
     result = timing.time_configurations(fakes(1.0, 2.0, 3.0), cal, stop=lambda: next(asked))
     assert result.meta == {"interrupted": True} and result.columns == {}
-    assert clock.order == ["cal", "cal", "c0", "c1"]  # cold open, calibration, two configs
+    assert clock.order == ["cal", "c0", "c1"]  # the calibration's first measurement, two configs
 
 
 def test_the_machine_is_marked_loaded_when_the_load_exceeds_the_cores(monkeypatch) -> None:
@@ -158,9 +197,10 @@ def test_the_model_is_checked_against_full_runs(monkeypatch) -> None:
     assert all(c["ratio"] == pytest.approx(0.2 / c["modelled_seconds"]) for c in checks)
 
 
-def test_off_and_on_are_timed_the_same_way(backend: str) -> None:
+def test_off_and_on_are_timed_the_same_way_between_calibration_blocks(backend: str) -> None:
     """A real measurement of `off` (an n = 1 plan, its frame restarted) and of the effect on:
-    both time a block of frames after warming up, and both blocks are non-empty."""
+    both time PAIRS blocks of frames after warming up, each between two blocks of the open
+    calibration, and give a positive ratio to it."""
     jobs = plan_jobs(
         pipeline([EFFECTS[0]], output={"size": [32, 24], "path": "x.png"}),
         [backend],
@@ -170,7 +210,11 @@ def test_off_and_on_are_timed_the_same_way(backend: str) -> None:
     configs = timing.configurations(jobs)
     off = next(Config(j.backend, j.data) for j in jobs if j.setting == OFF)
     on = next(Config(j.backend, j.data) for j in jobs if j.setting == "poisson")
-    for config in (off, on):
-        sample = timing.measure(configs[config.key])
-        assert sample.frame > 0 and sample.setup > 0
-        assert timing.MIN_BLOCK <= sample.block <= timing.MAX_BLOCK
+    cal = timing.calibration(off.data, backend)
+    with timing.Calibrator(cal) as calibrator:
+        for config in (off, on):
+            before = len(calibrator.times)
+            sample = timing.measure(configs[config.key], calibrator)
+            assert len(calibrator.times) - before == timing.PAIRS + 1
+            assert sample.frame > 0 and sample.setup > 0 and sample.relative > 0
+            assert timing.MIN_BLOCK <= sample.block <= timing.MAX_BLOCK
