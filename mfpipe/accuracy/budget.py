@@ -11,12 +11,16 @@ limit (interpolated in log-log between the measured n, extrapolated with the las
 EXTRAPOLATE times the largest), and g_s the gap between that limit and the most accurate
 setting's (zero where the setting does not move the limit). Set-up and frame time add the same
 way: w's plus each setting's difference from w. A candidate fits when its set-up plus n times
-its slowest frame over the timing repeats is within SAFETY of the budget. The best fit is then
-rendered (wall time from opening to the read-back) and measured against the most accurate
-limit. Candidates whose predicted error is within the reference's noise floor of the best (or
-TOLERANCE of it) and whose time ranges overlap the best's cannot be told apart: they are named,
-and the simplest of them (fewest settings changed from the pipeline as written, then the lower
-error) is the answer.
+its slowest frame over the timing repeats is within budget / (1 + margin), the margin being its
+frame time's spread over the repeats (max - min over the median), at least MARGIN. The best
+fit is then rendered (wall time from opening to the read-back); if that takes longer than the
+budget, the search is repeated with the slowest predicted run capped at the overrun choice's
+shrunk by the overshoot (budget / wall), and the next choice rendered (at most STEPS
+renders, each reported), and the one that fits is measured against
+the most accurate limit. Candidates whose predicted error is within the reference's noise
+floor of the best (or TOLERANCE of it) and whose time ranges overlap the best's cannot be told
+apart: they are named, and the simplest of them (fewest settings changed from the pipeline as
+written, then the lower error) is the answer.
 """
 
 from __future__ import annotations
@@ -39,8 +43,11 @@ from mfpipe.loader import load
 from mfpipe.scheduler import Renderer, with_overrides
 from mfpipe_schemas import Pipeline
 
-SAFETY = 0.9
-"""Share of the budget the slowest predicted run may take."""
+MARGIN = 0.1
+"""The least margin a prediction keeps under the budget: the slowest predicted run takes at
+most budget / (1 + margin), margin its frame time's spread where that is larger."""
+STEPS = 3
+"""Renders of the check at most: a choice that overran is replaced by the next one."""
 EXTRAPOLATE = 4
 """Frame counts up to this many times the largest measured n are considered."""
 TOLERANCE = 0.05
@@ -85,7 +92,8 @@ class Check:
     """The chosen setting rendered: wall seconds (set-up included) and effect-region error."""
 
     seconds: float
-    rmse: float
+    rmse: float | None
+    """None for a render that overran the budget (its error is not measured)."""
     reference_frames: int
 
 
@@ -100,31 +108,50 @@ class BudgetAnswer:
     near: list[Choice] = field(default_factory=list)
     candidates: int = 0
     check: Check | None = None
+    overran: list[tuple[Choice, float]] = field(default_factory=list)
+    """Earlier choices whose check render took longer than the budget, with its seconds."""
 
     def lines(self) -> list[str]:
-        """The answer in words."""
+        """The answer in words: the choice, the checks that overran, the check, the near ones."""
         where = f"{self.backend}, {self.stack}"
         if self.choice is None:
-            return [f"{where}: no combined setting fits in {self.budget:g} s"]
+            return [f"{where}: no combined setting fits in {self.budget:g} s", *self._overran()]
         c = self.choice
         lines = [
             f"{where}, within {self.budget:g} s: {c.words()} (predicted {c.seconds:.3f} s "
             f"[{c.span[0]:.3f}-{c.span[1]:.3f}], effect-region RMSE {c.rmse:.4f}, "
             f"PSNR {metrics.psnr_of(c.rmse):.1f} dB; {self.candidates} candidates)"
         ]
+        lines.extend(self._overran())
         if self.check is not None:
-            k = self.check
-            verdict = "fits" if k.seconds <= self.budget else "DOES NOT FIT"
-            lines.append(
-                f"  checked: {k.seconds:.3f} s wall including set-up ({verdict}), RMSE "
-                f"{k.rmse:.4f} ({metrics.psnr_of(k.rmse):.1f} dB) against the most accurate "
-                f"limit ({k.reference_frames} frames)"
-            )
+            lines.append(self._checked(self.check))
         if self.near:
             named = "; ".join(n.words() for n in self.near[:NAMED])
             more = f" and {len(self.near) - NAMED} more" if len(self.near) > NAMED else ""
             lines.append(f"  within noise of it (the simplest is chosen): {named}{more}")
         return lines
+
+    def _overran(self) -> list[str]:
+        """A line per earlier choice whose check overran the budget."""
+        return [
+            f"  stepped down from {earlier.words()}: its check took {seconds:.3f} s wall, "
+            f"over the {self.budget:g} s budget"
+            for earlier, seconds in self.overran
+        ]
+
+    def _checked(self, k: Check) -> str:
+        """The check's line: wall seconds against the budget, and its error."""
+        verdict = "fits" if k.seconds <= self.budget else "DOES NOT FIT"
+        line = (
+            f"  checked: {k.seconds:.3f} s wall including set-up vs the {self.budget:g} s "
+            f"budget ({verdict})"
+        )
+        if k.rmse is None:
+            return line + f"; no choice fitted after {STEPS} renders"
+        return line + (
+            f", RMSE {k.rmse:.4f} ({metrics.psnr_of(k.rmse):.1f} dB) against the most accurate "
+            f"limit ({k.reference_frames} frames)"
+        )
 
 
 def _pick(rows: list[dict], **where: object) -> list[dict]:
@@ -175,15 +202,19 @@ def _written(report, backend: str, stack: str, sweeps: dict) -> dict[str, str]:
     return found
 
 
-def _predict(combo: dict[str, Marginal], written: dict[str, Marginal], budget: float) -> list:
-    """(n, rmse, seconds, lowest, highest) for each n of the combination that fits."""
+def _predict(
+    combo: dict[str, Marginal], written: dict[str, Marginal], budget: float, cap: float
+) -> list:
+    """(n, rmse, seconds, lowest, highest) for each n of the combination whose slowest run fits
+    budget / (1 + margin) and cap."""
     base = next(iter(written.values()))
     setup = base.setup + sum(m.setup - written[s].setup for s, m in combo.items())
     frame = [
         max(base.frame[k] + sum(m.frame[k] - written[s].frame[k] for s, m in combo.items()), 1e-6)
         for k in range(3)
     ]
-    most = math.floor((SAFETY * budget - setup) / frame[2])
+    margin = max(MARGIN, (frame[2] - frame[1]) / frame[0])  # (max - min) / median
+    most = math.floor((min(budget / (1 + margin), cap) - setup) / frame[2])
     measured = sorted(base.errors)
     most = min(most, EXTRAPOLATE * measured[-1])
     if most < 1:
@@ -198,9 +229,10 @@ def _predict(combo: dict[str, Marginal], written: dict[str, Marginal], budget: f
     return out
 
 
-def search(report, backend: str, stack: str, budget: float) -> BudgetAnswer:
-    """Every combination of the stack's swept settings and every n that fits the budget; the
-    answer's choice is the simplest of those within noise of the lowest predicted error."""
+def search(report, backend: str, stack: str, budget: float, cap: float = math.inf) -> BudgetAnswer:
+    """Every combination of the stack's swept settings and every n that fits the budget (and
+    whose slowest predicted run is within cap, which a check that overran sets); the answer's
+    choice is the simplest of those within noise of the lowest predicted error."""
     answer = BudgetAnswer(backend, stack, budget)
     measured = marginals(report, backend, stack)
     written_names = _written(report, backend, stack, measured)
@@ -213,7 +245,7 @@ def search(report, backend: str, stack: str, budget: float) -> BudgetAnswer:
         combo = {s: measured[s][name] for s, name in zip(sweeps, names, strict=True)}
         changed = sum(name != written_names[s] for s, name in zip(sweeps, names, strict=True))
         labels = tuple(zip(sweeps, names, strict=True))
-        for n, rmse, seconds, low, high in _predict(combo, written, budget):
+        for n, rmse, seconds, low, high in _predict(combo, written, budget, cap):
             choices.append(Choice(labels, n, rmse, seconds, (low, high), changed))
     if not choices:
         return answer
@@ -250,30 +282,77 @@ def _floor(report, backend: str, stack: str) -> float:
     return min(found) if found else 0.0
 
 
-def check(
-    answer: BudgetAnswer, pipeline: Pipeline, region_frames: int, use_cache: bool = True
-) -> Check:
-    """Render the chosen setting, time it from opening to the read-back, and measure its
-    effect-region RMSE against the most accurate limit (REFERENCE_FACTOR times its n; the
-    region from the study's references of region_frames frames)."""
+def _chosen(answer: BudgetAnswer, pipeline: Pipeline) -> dict:
+    """The pipeline data of the answer's combined setting (its frames aside)."""
     assert answer.choice is not None
-    data = stacks(pipeline)[answer.stack]
-    chosen = data
+    chosen = stacks(pipeline)[answer.stack]
     for sweep, setting in answer.choice.settings:
         chosen = with_setting(chosen, sweep, setting)
-    n = answer.choice.frames
+    return chosen
+
+
+def timed_render(answer: BudgetAnswer, pipeline: Pipeline) -> tuple[float, np.ndarray]:
+    """Render the chosen setting: wall seconds from opening to the read-back, and the image."""
+    assert answer.choice is not None
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         started = time.perf_counter()
-        with Renderer({**chosen, "frames": n}, answer.backend) as renderer:
+        data = {**_chosen(answer, pipeline), "frames": answer.choice.frames}
+        with Renderer(data, answer.backend) as renderer:
             renderer.run()
             image = renderer.image()
-        seconds = time.perf_counter() - started
-    frames = REFERENCE_FACTOR * n
+        return time.perf_counter() - started, image
+
+
+def check(
+    answer: BudgetAnswer,
+    pipeline: Pipeline,
+    region_frames: int,
+    use_cache: bool = True,
+    rendered: tuple[float, np.ndarray] | None = None,
+) -> Check:
+    """Render the chosen setting (or take its render), time it from opening to the read-back,
+    and measure its effect-region RMSE against the most accurate limit (REFERENCE_FACTOR
+    times its n; the region from the study's references of region_frames frames)."""
+    assert answer.choice is not None
+    seconds, image = rendered or timed_render(answer, pipeline)
+    data = stacks(pipeline)[answer.stack]
+    frames = REFERENCE_FACTOR * answer.choice.frames
     limit = references.converged_pair(load(reference_data(data)), answer.backend, frames, use_cache)
     mask = _region(answer.backend, data, region_frames, use_cache)
     squared = (image[..., :3].astype(np.float64) - limit.image[..., :3]) ** 2
     return Check(seconds, math.sqrt(metrics.masked_mean(squared, mask)), frames)
+
+
+def checked(
+    report,
+    backend: str,
+    stack: str,
+    seconds: float,
+    pipeline: Pipeline,
+    region_frames: int,
+    use_cache: bool = True,
+) -> BudgetAnswer:
+    """The budget's answer, rendered: a choice whose render overran the budget is replaced by
+    the search's answer with its slowest run capped by the overshoot (at most STEPS renders); the
+    one that fits is measured against the most accurate limit."""
+    answer, overran = search(report, backend, stack, seconds), []
+    while answer.choice is not None:
+        wall, image = timed_render(answer, pipeline)
+        if wall <= seconds or len(overran) + 1 == STEPS:
+            fits = wall <= seconds
+            rendered = (wall, image)
+            answer.check = (
+                check(answer, pipeline, region_frames, use_cache, rendered)
+                if fits
+                else Check(wall, None, 0)
+            )
+            break
+        overran.append((answer.choice, wall))
+        cap = answer.choice.span[1] * seconds / wall  # its prediction was that much too low
+        answer = search(report, backend, stack, seconds, cap)
+    answer.overran = overran
+    return answer
 
 
 def _region(backend: str, data: dict, frames: int, use_cache: bool) -> np.ndarray:
@@ -291,15 +370,15 @@ def _region(backend: str, data: dict, frames: int, use_cache: bool) -> np.ndarra
 def budget_answers(
     report, seconds: float, pipeline: Pipeline, render: bool = True, use_cache: bool = True
 ) -> list[BudgetAnswer]:
-    """Per backend of the study, the budget's answer for the budget stack (checked by a render
-    when render is True); pipeline is the study's, at the size the report names."""
+    """Per backend of the study, the budget's answer for the budget stack (checked by renders
+    when render is True, see checked); pipeline is the study's, at the size the report names."""
     stack = budget_stack(report.rows)
     pipeline = with_overrides(pipeline, None, tuple(report.meta["size"]))
     region_frames = max(report.meta["reference_frames"])
     out = []
     for backend in dict.fromkeys(r["backend"] for r in report.rows):
-        answer = search(report, backend, stack, seconds)
-        if render and answer.choice is not None:
-            answer.check = check(answer, pipeline, region_frames, use_cache)
-        out.append(answer)
+        if render:
+            out.append(checked(report, backend, stack, seconds, pipeline, region_frames, use_cache))
+        else:
+            out.append(search(report, backend, stack, seconds))
     return out

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from mfpipe.accuracy import OFF, parse_seconds
-from mfpipe.accuracy.budget import EXTRAPOLATE, SAFETY, error_at, search
+from mfpipe.accuracy.budget import EXTRAPOLATE, MARGIN, error_at, search
 from mfpipe.accuracy.pareto import candidates, front
 from mfpipe.accuracy.report import Report
 from tests.helpers import boxes_pipeline
@@ -96,7 +96,7 @@ def test_errors_are_interpolated_in_log_log_and_extrapolated_with_the_last_slope
 def test_the_budget_combines_the_marginals_and_the_best_n() -> None:
     """Squared errors add over the sweeps (each setting's difference from as written) and so
     do frame times: the prediction of every combination and n is that sum, n is the largest
-    that fits SAFETY of the budget with the slowest frame (at most EXTRAPOLATE times the
+    whose slowest frame fits budget / (1 + MARGIN) (no spread here) (at most EXTRAPOLATE times the
     largest measured n), and the answer is the lowest predicted error."""
     report = study(CURVES, floor=0.0)
     answer = search(report, "b", "all", 0.5)
@@ -105,7 +105,7 @@ def test_the_budget_combines_the_marginals_and_the_best_n() -> None:
     chosen = dict(choice.settings)
     assert chosen == {"kernel": "halton", "format": "rgba16f nearest", "ssao_samples": "m=2"}
     frame = (2.0 - 0.5 - 1.0) / 1000
-    assert choice.frames == min(math.floor((SAFETY * 0.5 - 0.1) / frame), EXTRAPOLATE * 64)
+    assert choice.frames == min(math.floor((0.5 / (1 + MARGIN) - 0.1) / frame), EXTRAPOLATE * 64)
     n = choice.frames  # format and m have the as-written errors: halton's alone remains
     assert choice.rmse == pytest.approx(0.1 * n**-0.75)
     assert choice.seconds == pytest.approx(0.1 + n * frame)
@@ -140,6 +140,44 @@ def test_candidates_within_noise_are_named_and_the_simplest_is_chosen() -> None:
     assert answer.choice is not None and answer.choice.changed == 0
     assert any(dict(c.settings)["kernel"] == "halton" for c in answer.near)
     assert "within noise of it" in "\n".join(answer.lines())
+
+
+def test_a_spread_frame_time_keeps_a_larger_margin() -> None:
+    """The slowest predicted run fits budget / (1 + margin), the margin the frame time's spread
+    (max - min over median) where that exceeds MARGIN: a noisier timing gets fewer frames."""
+    report = study(CURVES, floor=0.0)
+    steady = search(report, "b", "all", 0.5).choice
+    for r in report.rows:  # every frame time spread by +-0.5 ms: (max - min) / median > MARGIN
+        r.update(frame_ms_min=r["frame_ms_median"] - 0.5, frame_ms_max=r["frame_ms_median"] + 0.5)
+    noisy = search(report, "b", "all", 0.5).choice
+    assert steady is not None and noisy is not None and noisy.frames < steady.frames
+    assert steady.span[1] <= 0.5 / (1 + MARGIN)
+    spread = (noisy.span[1] - noisy.span[0]) / (noisy.seconds - 0.1)  # (max - min) / median
+    assert spread > MARGIN and noisy.span[1] <= 0.5 / (1 + spread) + 1e-9
+
+
+def test_a_check_that_overruns_steps_down_and_checks_again(monkeypatch) -> None:
+    """A check render over the budget is reported, the search repeated within the budget
+    shrunk by the overshoot, and the next choice (fewer frames) rendered; the one that fits is
+    the answer, with its wall time against the budget."""
+    from mfpipe.accuracy import budget
+
+    walls = iter([0.8, 0.4])
+    rendered = []
+
+    def fake_render(answer, pipeline):
+        rendered.append(answer.choice.frames)
+        return next(walls), None
+
+    monkeypatch.setattr(budget, "timed_render", fake_render)
+    monkeypatch.setattr(budget, "check", lambda a, p, f, u, r: budget.Check(r[0], 0.01, 16))
+    answer = budget.checked(study(CURVES, floor=0.0), "b", "all", 0.5, None, 8)  # type: ignore[arg-type]
+    assert len(rendered) == 2 and rendered[1] < rendered[0]
+    assert answer.check is not None and answer.check.seconds == 0.4
+    assert [w for _, w in answer.overran] == [0.8]
+    text = "\n".join(answer.lines())
+    assert "stepped down from" in text and "took 0.800 s wall, over the 0.5 s budget" in text
+    assert "checked: 0.400 s wall including set-up vs the 0.5 s budget (fits)" in text
 
 
 def test_budget_times_parse() -> None:
