@@ -14,6 +14,7 @@ budget (combined settings within a time), report (table, CSV, JSON, plots), opti
 from __future__ import annotations
 
 import json
+import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -52,7 +53,9 @@ from mfpipe_schemas import Pipeline
 class Size:
     """How big a study is: output size, frame counts (and a sweep's extra ones, on the first
     extra_stacks stacks or on all), reference frames (None: REFERENCE_FACTOR times the largest
-    n) and whether every backend is measured."""
+    n), whether every backend is measured, whether limit-moving options costlier than the
+    pipeline as written are swept (variants.options), and the sweeps with `prefix` jobs (None:
+    every sweep)."""
 
     size: tuple[int, int]
     frames: tuple[int, ...]
@@ -60,16 +63,29 @@ class Size:
     every_backend: bool
     extra_frames: dict[str, tuple[int, ...]] = field(default_factory=dict)
     extra_stacks: int | None = None
+    costlier: bool = True
+    prefixed: tuple[str, ...] | None = None
 
 
-DEFAULT = Size((160, 90), (1, 2, 4, 8, 16, 32, 64, 128), None, False, {"format": (512,)}, 1)
+DEFAULT = Size(
+    (128, 72),
+    (1, 2, 4, 8, 16, 32, 64, 128),
+    None,
+    False,
+    {"format": (512,)},
+    1,
+    costlier=False,
+    prefixed=("kernel",),
+)
 """`mfpipe accuracy`: small enough to finish in 3 minutes on two cores, on the first backend;
 the format sweep of the first stack (the first effect alone) goes on to n = 512, where the 8-
 and 16-bit formats stop resolving frames (on every stack its 16 x 512-frame references would
-cost more than the rest of the study)."""
+cost more than the rest of the study); SSAO samples and shadow maps up to the pipeline's own
+(a 4096 shadow map's references alone would cost a third of the study); stopping early
+(`prefix`) on the kernel sweep, whose kernels are what a prefix is read from."""
 FULL = Size((320, 180), (1, 2, 4, 8, 16, 32, 64, 128, 256), None, True, {"format": (1024,)})
 """`mfpipe accuracy --full`: frame counts up to 256 (1024 for the format sweep), on every
-backend."""
+backend, every option of every sweep, stopping early on every sweep."""
 
 
 def accuracy(
@@ -89,14 +105,27 @@ def accuracy(
     extra_frames: dict[str, tuple[int, ...]] | None = None,
     extra_stacks: int | None = None,
     repeats: int = REPEATS,
+    costlier: bool = DEFAULT.costlier,
+    prefixed: tuple[str, ...] | None = DEFAULT.prefixed,
 ) -> Report:
     """Run a study of the pipeline (at size, when given) and return its report; jobs already in
-    out/jobs are not run again, then every distinct configuration is timed `repeats` times.
+    out/jobs are not run again, then every distinct configuration is timed `repeats` times
+    (costlier, prefixed: see Size).
     SIGINT or SIGTERM raises Interrupted with the report of the rows so far."""
     base = with_overrides(load(pipeline), None, size)
     names = backends or base.backends
     jobs = plan_jobs(
-        base, names, frames, sweeps, modes, reference_frames, THRESHOLD, extra_frames, extra_stacks
+        base,
+        names,
+        frames,
+        sweeps,
+        modes,
+        reference_frames,
+        THRESHOLD,
+        extra_frames,
+        extra_stacks,
+        costlier,
+        prefixed,
     )
     meta = {
         "size": list(base.output.size),
@@ -105,12 +134,15 @@ def accuracy(
         "extra_frames": {k: list(v) for k, v in (extra_frames or {}).items()},
         "extra_stacks": extra_stacks,
         "sweeps": list(sweeps),
+        "costlier": costlier,
+        "prefixed": None if prefixed is None else list(prefixed),
         "modes": list(modes),
         "reference_frames": sorted({r.frames for j in jobs for r in j.references if r.frames}),
         "region_threshold": THRESHOLD,
         "jobs": len(jobs),
         "as_written": {name: settings(data) for name, data in stacks(base).items()},
     }
+    started = time.perf_counter()
     try:
         outcome = run_jobs(jobs, out, use_cache, serial, workers, scheduler, progress)
     except Interrupted as stop:
@@ -118,7 +150,10 @@ def accuracy(
         raise Interrupted(stop.rows, report, stop.signum) from None
     meta.update(ran=outcome.ran, cached=outcome.cached, warnings=outcome.warnings)
     meta.update(floors=_unique(outcome.floors), limit_gaps=_unique(outcome.gaps))
+    timed = time.perf_counter()
     rows, timing = _timed(jobs, base, names, outcome.rows, repeats, progress, max(frames))
+    now = time.perf_counter()
+    meta["walls"] = {"jobs": timed - started, "timing": now - timed}  # references in jobs
     if timing.get("interrupted"):
         report = Report(rows, {**meta, "interrupted": True})
         raise Interrupted(rows, report, timing["signum"])

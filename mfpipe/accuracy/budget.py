@@ -108,6 +108,8 @@ class BudgetAnswer:
     near: list[Choice] = field(default_factory=list)
     candidates: int = 0
     check: Check | None = None
+    costlier: bool = True
+    """Whether the study swept options costlier than as written (its most accurate limit)."""
     overran: list[tuple[Choice, float]] = field(default_factory=list)
     """Earlier choices whose check render took longer than the budget, with its seconds."""
 
@@ -233,7 +235,7 @@ def search(report, backend: str, stack: str, budget: float, cap: float = math.in
     """Every combination of the stack's swept settings and every n that fits the budget (and
     whose slowest predicted run is within cap, which a check that overran sets); the answer's
     choice is the simplest of those within noise of the lowest predicted error."""
-    answer = BudgetAnswer(backend, stack, budget)
+    answer = BudgetAnswer(backend, stack, budget, costlier=report.meta.get("costlier", True))
     measured = marginals(report, backend, stack)
     written_names = _written(report, backend, stack, measured)
     if not measured or set(written_names) != set(measured):
@@ -318,7 +320,8 @@ def check(
     seconds, image = rendered or timed_render(answer, pipeline)
     data = stacks(pipeline)[answer.stack]
     frames = REFERENCE_FACTOR * answer.choice.frames
-    limit = references.converged_pair(load(reference_data(data)), answer.backend, frames, use_cache)
+    best = load(reference_data(data, answer.costlier))
+    limit = references.converged_pair(best, answer.backend, frames, use_cache)
     mask = _region(answer.backend, data, region_frames, use_cache)
     squared = (image[..., :3].astype(np.float64) - limit.image[..., :3]) ** 2
     return Check(seconds, math.sqrt(metrics.masked_mean(squared, mask)), frames)

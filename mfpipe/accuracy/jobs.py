@@ -185,9 +185,13 @@ def plan_jobs(
     threshold: float = THRESHOLD,
     extra_frames: dict[str, tuple[int, ...]] | None = None,
     extra_stacks: int | None = None,
+    costlier: bool = True,
+    prefixed: tuple[str, ...] | None = None,
 ) -> list[Job]:
     """Every job of a study: per backend, stack, sweep and setting, one `own` job per frame count
-    and one `prefix` job (settings where nothing varies per frame get n = 1 only, no prefix).
+    and one `prefix` job (settings where nothing varies per frame get n = 1 only, no prefix);
+    without costlier, a limit-moving option only up to the stack's as written (variants.options);
+    `prefix` jobs only in the sweeps named by prefixed (every sweep when None).
 
     extra_frames adds frame counts to a sweep (the format sweep's 512), on the first
     extra_stacks stacks (every stack when None). References have reference_frames frames, or
@@ -203,18 +207,19 @@ def plan_jobs(
             fixed = (_ray_traced(backend, data),)
             common = dict(stack=stack, backend=backend, threshold=threshold)
             common["region"] = _region(backend, data, main)
-            for sweep, setting, variant in variants(data, sweeps):
+            for sweep, setting, variant in variants(data, sweeps, costlier):
                 counts = _counts(frames, extra, sweep)
                 own = reference_frames or REFERENCE_FACTOR * counts[-1]
                 refs = (_converged(backend, limit_of(variant, data), data, main, own), *fixed)
-                best = most_accurate(data, sweep)
+                best = most_accurate(data, sweep, costlier)
                 gap = (
                     ()
                     if best is None or setting == OFF
                     else (_converged(backend, best, data, main, own),)
                 )
                 common.update(sweep=sweep, setting=setting, data=variant, references=refs, best=gap)
-                jobs.extend(_variant_jobs(common, counts, modes))
+                prefix = prefixed is None or sweep in prefixed
+                jobs.extend(_variant_jobs(common, counts, modes if prefix else ("own",)))
     return jobs
 
 

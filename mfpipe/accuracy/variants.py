@@ -58,9 +58,22 @@ def without(data: dict, sweep: str) -> dict:
     return {**data, "effects": [e for e in data["effects"] if not _has(e, sweep)]}
 
 
-def variants(data: dict, sweeps: tuple[str, ...]) -> Iterator[tuple[str, str, dict]]:
-    """(sweep, setting, pipeline data) for every option of the requested sweeps that applies,
-    and `off` for each; the pipeline as written ('base') when no sweep applies."""
+def options(data: dict, sweep: Sweep, costlier: bool = True) -> tuple:
+    """The options of a sweep the study renders: all of them, or without costlier those of an
+    option that moves the limit up to the stack's as written (the more accurate and costlier
+    ones, such as a larger shadow map, are left to `mfpipe accuracy --full`)."""
+    written = _option(data, sweep)
+    if costlier or not sweep.moves_limit or written is None:
+        return sweep.options
+    return tuple(o for o in sweep.options if o <= written) or (written,)
+
+
+def variants(
+    data: dict, sweeps: tuple[str, ...], costlier: bool = True
+) -> Iterator[tuple[str, str, dict]]:
+    """(sweep, setting, pipeline data) for every option of the requested sweeps that applies
+    (see options), and `off` for each; the pipeline as written ('base') when no sweep
+    applies."""
     own = {s.name for e in data["effects"] for s in effects.rule_for(e).sweeps}
     swept = False
     for name in SWEEPS:
@@ -73,20 +86,22 @@ def variants(data: dict, sweeps: tuple[str, ...]) -> Iterator[tuple[str, str, di
                 yield "format", f"{fmt} {rounding}", {**data, "accumulation": accumulation}
         else:
             sweep = EFFECT_SWEEPS[name]
-            for option in sweep.options:
+            for option in options(data, sweep, costlier):
                 yield name, sweep.label.format(option), _swept(data, sweep, option)
         yield name, OFF, without(data, name)
     if not swept:
         yield "base", "as written", data
 
 
-def reference_data(data: dict) -> dict:
+def reference_data(data: dict, costlier: bool = True) -> dict:
     """What every variant of a stack is measured against: the stack with each option that moves
-    the limit (SSAO samples, shadow map size) at its most accurate setting, so the errors of all
-    sweeps are errors against one image and can be compared (the Pareto front, the budget)."""
+    the limit (SSAO samples, shadow map size) at its most accurate setting the study renders
+    (see options), so the errors of all sweeps are errors against one image and can be
+    compared (the Pareto front, the budget)."""
+    stack = data
     for sweep in EFFECT_SWEEPS.values():
         if sweep.moves_limit and any(_has(e, sweep.name) for e in data["effects"]):
-            data = _swept(data, sweep, max(sweep.options))
+            data = _swept(data, sweep, max(options(stack, sweep, costlier)))
     return data
 
 
@@ -114,13 +129,14 @@ def limit_of(variant: dict, stack: dict) -> dict:
     return data
 
 
-def most_accurate(stack: dict, sweep: str) -> dict | None:
-    """The stack with this sweep's option at its most accurate, where the option moves the
-    limit (None otherwise): what an option's own limit is compared with (its limit gap)."""
+def most_accurate(stack: dict, sweep: str, costlier: bool = True) -> dict | None:
+    """The stack with this sweep's option at its most accurate the study renders (see
+    options), where the option moves the limit (None otherwise): what an option's own limit is
+    compared with (its limit gap)."""
     found = EFFECT_SWEEPS.get(sweep)
     if found is None or not found.moves_limit:
         return None
-    return _swept(stack, found, max(found.options))
+    return _swept(stack, found, max(options(stack, found, costlier)))
 
 
 def with_setting(data: dict, sweep: str, setting: str) -> dict:

@@ -55,6 +55,8 @@ def cmd_accuracy(args: argparse.Namespace) -> int:
             extra_frames=None if args.frames else size.extra_frames,
             extra_stacks=size.extra_stacks,
             repeats=args.repeats,
+            costlier=size.costlier,
+            prefixed=size.prefixed,
         )
     except study.Interrupted as stop:
         if out is not None and stop.report is not None:
@@ -86,11 +88,13 @@ def register(add: AddCommand) -> None:
         help="frame counts n, default 1,2,4,...,128 (format: 512)",
     )
     p.add_argument(
-        "--size", type=values.size, help="output size WxH, default 160x90 (--full: 320x180)"
+        "--size", type=values.size, help="output size WxH, default 128x72 (--full: 320x180)"
     )
     p.add_argument("--sweeps", help="kernel,format,ssao_samples,shadow_map (default: all)")
     p.add_argument("--modes", help="own,prefix: own-n multi-frames and/or stopping early")
-    p.add_argument("--full", action="store_true", help="n = 1..256 at 320x180 on every backend")
+    p.add_argument(
+        "--full", action="store_true", help="n = 1..256 at 320x180 on every backend, every option"
+    )
     p.add_argument(
         "--budget", type=values.seconds, help="the best combined setting within, e.g. 2s, checked"
     )

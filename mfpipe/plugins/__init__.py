@@ -7,6 +7,7 @@ A preference is a name, optionally with a device: ``warp:cuda``, ``warp:cpu``.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 from importlib.metadata import EntryPoint, entry_points
 
@@ -16,9 +17,16 @@ from mfpipe.plugins.driver import Backend
 GROUP = "mfpipe.backends"
 
 
+@functools.cache
+def _entry_points() -> tuple[EntryPoint, ...]:
+    """The group's entry points, read once per process: reading them scans every installed
+    distribution's metadata, which every Renderer's open would otherwise pay twice."""
+    return tuple(entry_points(group=GROUP))
+
+
 def _registered() -> dict[str, EntryPoint]:
     """Registered backends by name (not yet imported)."""
-    return {ep.name: ep for ep in entry_points(group=GROUP)}
+    return {ep.name: ep for ep in _entry_points()}
 
 
 def registered_names() -> list[str]:
