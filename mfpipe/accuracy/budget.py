@@ -339,7 +339,8 @@ def checked(
     """The budget's answer, rendered: a choice whose render overran the budget is replaced by
     the search's answer with its slowest run capped by the overshoot (at most STEPS renders); the
     one that fits is measured against the most accurate limit."""
-    answer, overran = search(report, backend, stack, seconds), []
+    answer = search(report, backend, stack, seconds)
+    overran: list[tuple[Choice, float]] = []
     while answer.choice is not None:
         wall, image = timed_render(answer, pipeline)
         if wall <= seconds or len(overran) + 1 == STEPS:

@@ -43,6 +43,24 @@ def test_rows_are_measured_against_their_own_limit_with_16_times_their_n() -> No
     assert not any(j.best for j in jobs if j.sweep != "ssao_samples" or j.setting == OFF)
 
 
+def test_the_default_study_sweeps_limit_options_up_to_as_written_and_prefixes_the_kernel() -> None:
+    """Without costlier (the default study) SSAO samples go up to the pipeline's own m = 8, so
+    the most accurate limit is the stack's own reference (one render, shared); `prefix` jobs
+    only in the sweeps named by prefixed; with costlier every option is swept."""
+    p = pipeline([EFFECTS[0], EFFECTS[2]])  # stacks antialiasing, ssao and all
+    sweeps = ("kernel", "format", "ssao_samples")
+    jobs = plan_jobs(p, ["b"], (1, 4), sweeps, costlier=False, prefixed=("kernel",))
+    ssao = [j for j in jobs if j.stack == "ssao"]
+    assert {j.setting for j in ssao if j.sweep == "ssao_samples"} == {"m=2", "m=4", "m=8", OFF}
+    main = next(j.references[0] for j in ssao if j.sweep == "format")
+    assert {j.best[0].key for j in ssao if j.best} == {main.key}
+    assert {j.sweep for j in jobs if j.mode == "prefix"} <= {"kernel"}
+    assert any(j.mode == "prefix" for j in jobs)
+    every = plan_jobs(p, ["b"], (1, 4), sweeps)
+    assert "m=16" in {j.setting for j in every}
+    assert {j.sweep for j in every if j.mode == "prefix"} == set(sweeps)
+
+
 @pytest.fixture(scope="module")
 def study(tmp_path_factory) -> Report:
     """A small study (AA and SSAO, 32x24, n = 1 and 4, kernel and format sweeps, one timing
