@@ -124,6 +124,12 @@ def timing_lines(meta: dict) -> list[str]:
                 f"{check['measured_seconds']:.3f} s, set-up + n * frame "
                 f"{check['modelled_seconds']:.3f} s (x{check['ratio']:.2f})"
             )
+    walls = meta.get("walls")
+    if walls:
+        lines.append(
+            f"walls: jobs (references included) {walls['jobs']:.1f} s, "
+            f"timing phase {walls['timing']:.1f} s"
+        )
     return lines
 
 
