@@ -66,14 +66,15 @@ def swapped(a: dict[tuple, dict], b: dict[tuple, dict], keys: list[tuple]) -> li
 
 def off_slower(rows: dict[tuple, dict], folder: Path) -> list[str]:
     """`off` settings slower per frame (relative to the calibration) than the stack as
-    written on the same sweep."""
+    written on the same sweep, their spreads apart (overlapping ones are within noise)."""
     report = report_from_json(json.loads((Path(folder) / "report.json").read_text()))
     written = report.meta["as_written"]
     cost = {(r["backend"], r["stack"], r["sweep"], r["setting"]): r for r in report.frame_cost()}
     out = []
     for (backend, stack, sweep, setting), off in cost.items():
         on = rows.get((backend, stack, written[stack]))
-        if setting == OFF and on is not None and off["frame_relative"] > on["frame_relative"]:
+        slower = on is not None and off["frame_relative"] > on["frame_relative"]
+        if setting == OFF and slower and separated(off, on):  # overlapping: within noise
             out.append(f"{backend} {stack} {sweep}: off {off['frame_relative']:.3f}")
     return out
 

@@ -9,9 +9,10 @@ backend's open), renders WARM frames, then times PAIRS blocks of frames (steady-
 a plan of n = 1, such as `off`, is timed by restarting its one frame, the restarts not
 counted). A fixed calibration configuration (the pipeline without effects) stays open for the
 whole phase and a block of it is timed before and after every block of the configuration
-(C, A, C, A, ..., C): each block's frame time over the mean of the calibration blocks either
-side of it, milliseconds apart, cancels the machine's drift and most of other processes'
-load, and the median of those ratios is the measurement's `frame_relative`. A run of n frames
+(C, A, C, A, ..., C): the fastest of the configuration's blocks over the fastest of the
+calibration blocks around them (the blocks least disturbed by other processes, all within
+a second) cancels the machine's drift and most of other processes' load: the measurement's
+`frame_relative`. A run of n frames
 is modelled as setup + n * frame, which a few full runs check (`model_check`). The load average
 before and after is recorded, and a run whose load exceeded the cores is marked `loaded`.
 """
@@ -57,8 +58,8 @@ class Config:
 
 @dataclass(frozen=True)
 class Sample:
-    """One measurement: set-up seconds, seconds per frame (median of its blocks), the median
-    ratio of its blocks to the calibration blocks around them, the block's frames and when."""
+    """One measurement: set-up seconds, seconds per frame (median of its blocks), its fastest
+    block over the fastest calibration block around them, the block's frames and when."""
 
     setup: float
     frame: float
@@ -153,10 +154,8 @@ def measure(config: Config, calibrate: Callable[[], float]) -> Sample:
             for _ in range(PAIRS):
                 mine.append(per_frame(renderer, block))
                 around.append(calibrate())
-    ratios = [m * 2 / (a + b) for m, a, b in zip(mine, around, around[1:], strict=False)]
-    return Sample(
-        setup, statistics.median(mine), statistics.median(ratios), block, time.perf_counter()
-    )
+    relative = min(mine) / min(around)  # the least disturbed blocks, within a second
+    return Sample(setup, statistics.median(mine), relative, block, time.perf_counter())
 
 
 def full_run(config: Config, frames: int) -> float:
