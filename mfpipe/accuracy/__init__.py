@@ -114,19 +114,8 @@ def accuracy(
     SIGINT or SIGTERM raises Interrupted with the report of the rows so far."""
     base = with_overrides(load(pipeline), None, size)
     names = backends or base.backends
-    jobs = plan_jobs(
-        base,
-        names,
-        frames,
-        sweeps,
-        modes,
-        reference_frames,
-        THRESHOLD,
-        extra_frames,
-        extra_stacks,
-        costlier,
-        prefixed,
-    )
+    planned = (reference_frames, THRESHOLD, extra_frames, extra_stacks, costlier, prefixed)
+    jobs = plan_jobs(base, names, frames, sweeps, modes, *planned)
     meta = {
         "size": list(base.output.size),
         "backends": names,

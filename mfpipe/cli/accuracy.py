@@ -5,10 +5,14 @@ from __future__ import annotations
 import argparse
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from mfpipe import plugins as registry
 from mfpipe.cli import values
 from mfpipe.cli.parser import AddCommand
+
+if TYPE_CHECKING:
+    from mfpipe.accuracy import Size
 
 
 def cmd_accuracy(args: argparse.Namespace) -> int:
@@ -53,10 +57,8 @@ def cmd_accuracy(args: argparse.Namespace) -> int:
             progress=say,
             size=args.size or size.size,
             extra_frames=None if args.frames else size.extra_frames,
-            extra_stacks=size.extra_stacks,
             repeats=args.repeats,
-            costlier=size.costlier,
-            prefixed=size.prefixed,
+            **_planned(size),
         )
     except study.Interrupted as stop:
         if out is not None and stop.report is not None:
@@ -73,6 +75,11 @@ def cmd_accuracy(args: argparse.Namespace) -> int:
         answers = study.budget_answers(report, args.budget, pipeline, use_cache=not args.no_cache)
         print("\n".join(line for answer in answers for line in answer.lines()))
     return 0
+
+
+def _planned(size: Size) -> dict:
+    """What a study's Size (DEFAULT or FULL) sets besides its frames and output size."""
+    return {"extra_stacks": size.extra_stacks, "costlier": size.costlier, "prefixed": size.prefixed}
 
 
 def register(add: AddCommand) -> None:
