@@ -12,7 +12,8 @@ EXTRAPOLATE times the largest), and g_s the gap between that limit and the most 
 setting's (zero where the setting does not move the limit). Set-up and frame time add the same
 way: w's plus each setting's difference from w. A candidate fits when its set-up plus n times
 its slowest frame over the timing repeats is within budget / (1 + margin), the margin being its
-frame time's spread over the repeats (max - min over the median), at least MARGIN. The best
+frame time's spread over the repeats (max - min over the median, the widest of the combined
+settings' spreads on either side of the combined median), at least MARGIN. The best
 fit is then rendered (wall time from opening to the read-back); if that takes longer than the
 budget, the search is repeated with the slowest predicted run capped at the overrun choice's
 shrunk by the overshoot (budget / wall), and the next choice rendered (at most STEPS
@@ -211,11 +212,13 @@ def _predict(
     budget / (1 + margin) and cap."""
     base = next(iter(written.values()))
     setup = base.setup + sum(m.setup - written[s].setup for s, m in combo.items())
-    frame = [
-        max(base.frame[k] + sum(m.frame[k] - written[s].frame[k] for s, m in combo.items()), 1e-6)
-        for k in range(3)
-    ]
-    margin = max(MARGIN, (frame[2] - frame[1]) / frame[0])  # (max - min) / median
+    median = max(
+        base.frame[0] + sum(m.frame[0] - written[s].frame[0] for s, m in combo.items()), 1e-6
+    )
+    # sums of differences of noisy extremes can cross: the spread is the widest component's
+    spread = max((m.frame[2] - m.frame[1]) / m.frame[0] for m in (base, *combo.values()))
+    frame = [median, median * max(1 - spread / 2, 0.0), median * (1 + spread / 2)]
+    margin = max(MARGIN, spread)  # (max - min) / median
     most = math.floor((min(budget / (1 + margin), cap) - setup) / frame[2])
     measured = sorted(base.errors)
     most = min(most, EXTRAPOLATE * measured[-1])
