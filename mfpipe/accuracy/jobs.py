@@ -27,7 +27,7 @@ from mfpipe.loader import load
 from mfpipe.scheduler import Renderer
 from mfpipe_schemas import Pipeline
 
-STUDY_VERSION = "3"
+STUDY_VERSION = "4"
 """Bump when what a job computes changes, so cached job rows (OUT/jobs/) are not reused."""
 MODES = ("own", "prefix")
 TIMING_COLUMNS = (
@@ -36,9 +36,13 @@ TIMING_COLUMNS = (
     "frame_ms_min",
     "frame_ms_max",
     "frame_relative",
+    "frame_relative_min",
+    "frame_relative_max",
     "repeats",
 )
-"""What the timing phase adds to each row (None until it ran)."""
+"""What the timing phase adds to each row (None until it ran); frame_relative_min and _max are
+the spread of frame_relative over the repeats: configurations whose spreads overlap cannot be
+ranked by frame time."""
 COLUMNS = (
     "stack",
     "backend",
@@ -181,9 +185,13 @@ def plan_jobs(
     threshold: float = THRESHOLD,
     extra_frames: dict[str, tuple[int, ...]] | None = None,
     extra_stacks: int | None = None,
+    costlier: bool = True,
+    prefixed: tuple[str, ...] | None = None,
 ) -> list[Job]:
     """Every job of a study: per backend, stack, sweep and setting, one `own` job per frame count
-    and one `prefix` job (settings where nothing varies per frame get n = 1 only, no prefix).
+    and one `prefix` job (settings where nothing varies per frame get n = 1 only, no prefix);
+    without costlier, a limit-moving option only up to the stack's as written (variants.options);
+    `prefix` jobs only in the sweeps named by prefixed (every sweep when None).
 
     extra_frames adds frame counts to a sweep (the format sweep's 512), on the first
     extra_stacks stacks (every stack when None). References have reference_frames frames, or
@@ -199,18 +207,19 @@ def plan_jobs(
             fixed = (_ray_traced(backend, data),)
             common = dict(stack=stack, backend=backend, threshold=threshold)
             common["region"] = _region(backend, data, main)
-            for sweep, setting, variant in variants(data, sweeps):
+            for sweep, setting, variant in variants(data, sweeps, costlier):
                 counts = _counts(frames, extra, sweep)
                 own = reference_frames or REFERENCE_FACTOR * counts[-1]
                 refs = (_converged(backend, limit_of(variant, data), data, main, own), *fixed)
-                best = most_accurate(data, sweep)
+                best = most_accurate(data, sweep, costlier)
                 gap = (
                     ()
                     if best is None or setting == OFF
                     else (_converged(backend, best, data, main, own),)
                 )
                 common.update(sweep=sweep, setting=setting, data=variant, references=refs, best=gap)
-                jobs.extend(_variant_jobs(common, counts, modes))
+                prefix = prefixed is None or sweep in prefixed
+                jobs.extend(_variant_jobs(common, counts, modes if prefix else ("own",)))
     return jobs
 
 

@@ -5,11 +5,15 @@ from __future__ import annotations
 import argparse
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from mfpipe import cluster
 from mfpipe import plugins as registry
 from mfpipe.cli import values
 from mfpipe.cli.parser import AddCommand
+
+if TYPE_CHECKING:
+    from mfpipe.accuracy import Size
 
 
 def cmd_accuracy(args: argparse.Namespace) -> int:
@@ -54,8 +58,8 @@ def cmd_accuracy(args: argparse.Namespace) -> int:
             progress=say,
             size=args.size or size.size,
             extra_frames=None if args.frames else size.extra_frames,
-            extra_stacks=size.extra_stacks,
             repeats=args.repeats,
+            **_planned(size),
         )
     except study.Interrupted as stop:
         if out is not None and stop.report is not None:
@@ -74,6 +78,11 @@ def cmd_accuracy(args: argparse.Namespace) -> int:
     return 0
 
 
+def _planned(size: Size) -> dict:
+    """What a study's Size (DEFAULT or FULL) sets besides its frames and output size."""
+    return {"extra_stacks": size.extra_stacks, "costlier": size.costlier, "prefixed": size.prefixed}
+
+
 def register(add: AddCommand) -> None:
     """The accuracy subcommand."""
     p = add("accuracy", cmd_accuracy, "error against references per frame count and time")
@@ -87,11 +96,13 @@ def register(add: AddCommand) -> None:
         help="frame counts n, default 1,2,4,...,128 (format: 512)",
     )
     p.add_argument(
-        "--size", type=values.size, help="output size WxH, default 160x90 (--full: 320x180)"
+        "--size", type=values.size, help="output size WxH, default 128x72 (--full: 320x180)"
     )
     p.add_argument("--sweeps", help="kernel,format,ssao_samples,shadow_map (default: all)")
     p.add_argument("--modes", help="own,prefix: own-n multi-frames and/or stopping early")
-    p.add_argument("--full", action="store_true", help="n = 1..256 at 320x180 on every backend")
+    p.add_argument(
+        "--full", action="store_true", help="n = 1..256 at 320x180 on every backend, every option"
+    )
     p.add_argument(
         "--budget", type=values.seconds, help="the best combined setting within, e.g. 2s, checked"
     )
