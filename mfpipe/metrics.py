@@ -12,6 +12,7 @@ a few pixels is not averaged away by the many it leaves alone. An empty mask giv
 from __future__ import annotations
 
 import math
+import os
 
 import numpy as np
 
@@ -120,6 +121,10 @@ def flip_available() -> bool:
 
 def flip_map(reference: np.ndarray, test: np.ndarray) -> np.ndarray:
     """Per-pixel LDR-FLIP error (H, W) of the sRGB-encoded images (needs flip-evaluator)."""
+    # flip-evaluator's OpenMP threads spin while they wait: beside renders or Dask workers on
+    # the same cores a small image then takes several times as long. libgomp reads this when
+    # the module loads; a value the user set is kept.
+    os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
     import flip_evaluator
 
     x, y = _rgb(reference, test)

@@ -73,9 +73,9 @@ TRUTHS = {"converged": "convergence", "independent": "convergence", "bias": "bia
 or computed independently by rays), or a ray-traced model of the same quantity (bias)."""
 BIASED = frozenset(rule.type for rule in effects.RULES if rule.traced_truth == "bias")
 """Effects whose ray-traced reference is a model of the same quantity, not the estimator's own
-limit (their rules' traced_truth; SSAO's is world-space ambient obscurance over its radius,
-falloff, bias and intensity, which sees the occluders the screen-space sum cannot: off screen,
-hidden behind nearer surfaces). A stack with one of them is compared with the ray-traced image
+limit (their rules' traced_truth; SSAO's is ray-traced ambient occlusion over its radius, bias
+and intensity, which sees the occluders screen space cannot: off screen, hidden behind nearer
+surfaces). A stack with one of them is compared with the ray-traced image
 as its `bias` reference."""
 REFERENCE_FACTOR = 16
 """References have at least this many times the largest n of the rows measured against them."""

@@ -148,10 +148,10 @@ def warning_lines(meta: dict) -> list[str]:
 
 BIAS_NOTE = (
     "truth `bias`: against a ray-traced model of the same quantity, not the estimator's own "
-    "limit (SSAO: world-space ambient obscurance over SSAO's radius, falloff, bias and "
-    "intensity). Screen-space SSAO cannot see occluders that are off screen or hidden behind "
-    "nearer surfaces, and weights samples by screen distance, not solid angle: its rows stay "
-    "flat in n at that model difference. `convergence` rows measure the estimator's own error."
+    "limit (SSAO: ray-traced ambient occlusion over SSAO's radius, bias and intensity). "
+    "Screen-space SSAO cannot see occluders that are off screen or hidden behind nearer "
+    "surfaces, and takes what a surface hides as solid for one radius behind it: its rows "
+    "level off at that model difference. `convergence` rows measure the estimator's own error."
 )
 """What the table says under its curves when it has bias rows."""
 
