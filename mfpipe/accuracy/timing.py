@@ -37,7 +37,7 @@ WARM = 2
 """Frames rendered before a configuration's blocks are timed (and after every restart)."""
 PAIRS = 4
 """Blocks of a configuration timed per measurement, each between two calibration blocks."""
-BLOCK_SECONDS = 0.02
+BLOCK_SECONDS = 0.06
 """A timed block lasts at least this long (within MIN_BLOCK..MAX_BLOCK frames)."""
 MIN_BLOCK, MAX_BLOCK = 2, 64
 REPEATS = 3
