@@ -97,7 +97,7 @@ class Result:
         """The image as sRGB PNG bytes, so a notebook shows a Result as a picture."""
         from matplotlib.image import imsave
 
-        pixels = np.round(encode(self.image, ".png") * 255.0).astype(np.uint8)
+        pixels = (encode(self.image, ".png") * 255.0 + 0.5).astype(np.uint8)  # halves up, as files
         buffer = io.BytesIO()
         imsave(buffer, pixels, format="png")
         return buffer.getvalue()

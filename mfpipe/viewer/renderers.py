@@ -19,6 +19,13 @@ PREVIEW_SCALE = 0.5
 """Width and height of the frames drawn while moving, as shares of the full size."""
 
 
+PREVIEW_SSAO_SAMPLES = 2
+"""SSAO directions per frame while moving (at most): SSAO is the costliest pass of a frame, and
+a frame drawn during a drag is replaced as soon as the view rests."""
+MIN_MAP = 16
+"""The smallest shadow map a pipeline may ask for."""
+
+
 def sized(data: dict[str, Any], size: tuple[int, int]) -> dict[str, Any]:
     """A copy of pipeline data with its output size replaced."""
     out = copy.deepcopy(data)
@@ -30,6 +37,20 @@ def fit(viewport: tuple[int, int], cap: tuple[int, int]) -> tuple[int, int]:
     """The largest size of the viewport's shape within viewport and cap (both sides)."""
     scale = min(1.0, cap[0] / viewport[0], cap[1] / viewport[1])
     return max(1, round(viewport[0] * scale)), max(1, round(viewport[1] * scale))
+
+
+def previewed(data: dict[str, Any]) -> dict[str, Any]:
+    """The pipeline data a frame drawn while moving renders: the preview size, SSAO with at
+    most PREVIEW_SSAO_SAMPLES directions, and the shadow map scaled with the image (the same
+    texels per pixel)."""
+    small = sized(data, preview_size(tuple(data["output"]["size"])))
+    for effect in small.get("effects", []):
+        if effect.get("type") == "ssao":
+            given = effect.get("samples_per_frame", PREVIEW_SSAO_SAMPLES)
+            effect["samples_per_frame"] = min(int(given), PREVIEW_SSAO_SAMPLES)
+        if effect.get("type") == "soft_shadows" and "map_size" in effect:
+            effect["map_size"] = max(MIN_MAP, math.ceil(effect["map_size"] * PREVIEW_SCALE))
+    return small
 
 
 def preview_size(size: tuple[int, int]) -> tuple[int, int]:
@@ -62,10 +83,10 @@ class Renderers:
         return acted
 
     def preview_frame(self, data: dict[str, Any]) -> np.ndarray:
-        """Frame 1 of data at the preview size, (H, W, 4) linear RGBA. Its plan's warnings are
-        not shown: they repeat the full renderer's, or come of the reduced size itself (an
-        effect under a pixel there), which the pipeline did not ask for."""
-        small = sized(data, preview_size(tuple(data["output"]["size"])))
+        """Frame 1 of previewed(data), (H, W, 4) linear RGBA. Its plan's warnings are not
+        shown: they repeat the full renderer's, or come of the reduced size itself (an effect
+        under a pixel there), which the pipeline did not ask for."""
+        small = previewed(data)
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             if self.preview is None:
