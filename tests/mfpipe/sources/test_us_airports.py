@@ -5,7 +5,9 @@ its centre."""
 
 from __future__ import annotations
 
+import contextlib
 import csv
+from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
@@ -46,15 +48,23 @@ def states() -> dict[str, int]:
     return {s: rows.count(s) for s in set(rows)}
 
 
+@contextlib.contextmanager
+def data_notes() -> Iterator[None]:
+    """The two data notes the example's airports give each time its layer is built."""
+    outside = pytest.warns(DataWarning, match="77 of 3376 points have no cell")
+    with outside, pytest.warns(DataWarning, match="12 of 3376 values of 'state' are missing"):
+        yield
+
+
 @pytest.mark.slow
 def test_us_map_draws_at_least_fifty_distinct_category_colours(backend: str) -> None:
     """At 960x540 each of the 51 states with cells (50 and DC) covers pixels in its own colour,
     the legend's: 51 distinct category colours; only the states without a cell have none."""
     pipeline = mfpipe.load(EXAMPLE)
-    outside = pytest.warns(DataWarning, match="77 of 3376 points have no cell")
-    with outside, pytest.warns(DataWarning, match="12 of 3376 values of 'state' are missing"):
+    with data_notes():
         result = mfpipe.render(flat(pipeline), backend)
-    (layer,) = keys_of(pipeline)
+    with data_notes():
+        (layer,) = keys_of(pipeline)
     assert len(layer.color.swatches) == 56 and layer.color.other is None
     expected = srgb_to_linear(np.array([s.srgb for s in layer.color.swatches]))
     pixels = result.image[..., :3].reshape(-1, 3)
@@ -69,7 +79,8 @@ def test_us_map_draws_at_least_fifty_distinct_category_colours(backend: str) -> 
 def test_us_legend_lists_every_state_of_the_data_with_its_count() -> None:
     """The swatches are the table's 56 states (DC and the territories included), each label
     drawn in the panel with its airport count, and the 12 without a state as missing."""
-    (layer,) = keys_of(mfpipe.load(EXAMPLE))
+    with data_notes():
+        (layer,) = keys_of(mfpipe.load(EXAMPLE))
     counts = states()
     assert {s.label: s.count for s in layer.color.swatches} == counts
     assert layer.color.missing is not None and layer.color.missing.count == 12
