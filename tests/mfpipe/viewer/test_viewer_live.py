@@ -33,6 +33,7 @@ from tests.mfpipe.viewer.test_viewer_server import (
     TOKEN,
     Inline,
     frames_until_done,
+    message,
     pixels,
 )
 
@@ -57,18 +58,6 @@ def run_view(
             await ws.close()
 
     asyncio.run(main())
-
-
-async def message(ws: ClientWebSocketResponse, kind: str) -> dict[str, Any]:
-    """The next message of a type, acknowledging the frames that come before it."""
-    while True:
-        got = await ws.receive(timeout=60)
-        if isinstance(got.data, bytes):
-            await ws.send_json({"type": "ack"})
-            continue
-        data = json.loads(got.data)
-        if data["type"] == kind:
-            return data
 
 
 async def downloads(ws: ClientWebSocketResponse, count: int) -> dict[str, bytes]:

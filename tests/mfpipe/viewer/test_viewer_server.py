@@ -278,7 +278,7 @@ def test_bad_messages_get_errors_and_change_nothing(backend: str) -> None:
             for _ in range(12):
                 await ws.send_json({"type": "zoom", "factor": factor, "moving": True})
             await ws.send_json({"type": "spin"})  # answered once the zooms before it are taken
-            await error_reply(ws)
+            await message(ws, "error")
             assert view.orbit.distance == view.orbit.limits.distance[limit]
             assert np.isfinite(view.orbit.eye()).all()
         await ws.close()
@@ -286,13 +286,13 @@ def test_bad_messages_get_errors_and_change_nothing(backend: str) -> None:
     served(backend, test)
 
 
-async def error_reply(ws: ClientWebSocketResponse) -> str:
-    """The next error message's text (frames before it acknowledged and passed over)."""
+async def message(ws: ClientWebSocketResponse, kind: str) -> dict[str, Any]:
+    """The next message of a type, acknowledging the frames that come before it."""
     while True:
         got = await ws.receive(timeout=60)
         if isinstance(got.data, bytes):
             await ws.send_json({"type": "ack"})
             continue
-        message = json.loads(got.data)
-        if message["type"] == "error":
-            return message["message"]
+        data = json.loads(got.data)
+        if data["type"] == kind:
+            return data
