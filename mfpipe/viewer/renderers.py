@@ -14,6 +14,7 @@ import numpy as np
 
 from mfpipe import plugins
 from mfpipe.scheduler import Renderer
+from mfpipe_schemas.effects import MIN_MAP_SIZE
 
 PREVIEW_SCALE = 0.5
 """Width and height of the frames drawn while moving, as shares of the full size."""
@@ -22,8 +23,6 @@ PREVIEW_SCALE = 0.5
 PREVIEW_SSAO_SAMPLES = 2
 """SSAO directions per frame while moving (at most): SSAO is the costliest pass of a frame, and
 a frame drawn during a drag is replaced as soon as the view rests."""
-MIN_MAP = 16
-"""The smallest shadow map a pipeline may ask for."""
 
 
 def sized(data: dict[str, Any], size: tuple[int, int]) -> dict[str, Any]:
@@ -49,7 +48,7 @@ def previewed(data: dict[str, Any]) -> dict[str, Any]:
             given = effect.get("samples_per_frame", PREVIEW_SSAO_SAMPLES)
             effect["samples_per_frame"] = min(int(given), PREVIEW_SSAO_SAMPLES)
         if effect.get("type") == "soft_shadows" and "map_size" in effect:
-            effect["map_size"] = max(MIN_MAP, math.ceil(effect["map_size"] * PREVIEW_SCALE))
+            effect["map_size"] = max(MIN_MAP_SIZE, math.ceil(effect["map_size"] * PREVIEW_SCALE))
     return small
 
 

@@ -9,6 +9,9 @@ from pydantic import Field
 from mfpipe_schemas.common import Colour, Strict
 from mfpipe_schemas.kernel import CameraKernel, Kernel, SpiralKernel
 
+MIN_MAP_SIZE = 16
+"""The smallest shadow map a pipeline may ask for (texels a side)."""
+
 
 class AntiAliasing(Strict):
     """Sub-pixel jitter of the projection per frame; converges to exact pixel-area coverage."""
@@ -80,7 +83,7 @@ class SoftShadows(Strict):
     type: Literal["soft_shadows"] = "soft_shadows"
     enabled: bool = Field(True, description="False keeps the entry but plans no shadow map.")
     map_size: int = Field(
-        2048, ge=16, le=16384, description="Width and height of the shadow map, texels."
+        2048, ge=MIN_MAP_SIZE, le=16384, description="Width and height of the shadow map, texels."
     )
     bias: Annotated[float, Field(ge=0.0)] | Literal["auto"] = Field(
         "auto",
