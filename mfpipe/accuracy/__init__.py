@@ -38,6 +38,7 @@ from mfpipe.accuracy.variants import (
     ALL,
     OFF,
     SWEEPS,
+    at_size,
     reference_data,
     settings,
     stacks,
@@ -45,7 +46,6 @@ from mfpipe.accuracy.variants import (
 )
 from mfpipe.cluster import check_scheduler
 from mfpipe.loader import load
-from mfpipe.scheduler import with_overrides
 from mfpipe.stop_signals import StopRequests
 from mfpipe_schemas import Pipeline
 
@@ -113,12 +113,15 @@ def accuracy(
     out/jobs are not run again, then every distinct configuration is timed `repeats` times
     (costlier, prefixed: see Size).
     SIGINT or SIGTERM raises Interrupted with the report of the rows so far."""
-    base = with_overrides(load(pipeline), None, size)
+    written = load(pipeline)
+    base = at_size(written, size)
     names = backends or base.backends
     planned = (reference_frames, THRESHOLD, extra_frames, extra_stacks, costlier, prefixed)
     jobs = plan_jobs(base, names, frames, sweeps, modes, *planned)
     meta = {
         "size": list(base.output.size),
+        "as_written_size": list(written.output.size),
+        "scaled": _scaled(written, base),
         "backends": names,
         "frames": sorted(set(frames)),
         "extra_frames": {k: list(v) for k, v in (extra_frames or {}).items()},
@@ -148,6 +151,14 @@ def accuracy(
         report = Report(rows, {**meta, "interrupted": True})
         raise Interrupted(rows, report, timing["signum"])
     return Report(rows, {**meta, "timing": timing})
+
+
+def _scaled(written: Pipeline, base: Pipeline) -> dict[str, list]:
+    """'effect.field' -> [as written, as studied] for each field at_size scaled."""
+    out = {}
+    for a, b in zip(written.model_dump()["effects"], base.model_dump()["effects"], strict=True):
+        out.update({f"{a['type']}.{k}": [a[k], b[k]] for k in a if a[k] != b[k]})
+    return out
 
 
 def _unique(entries: list[dict]) -> list[dict]:

@@ -39,9 +39,9 @@ from mfpipe import metrics, references
 from mfpipe.accuracy.jobs import REFERENCE_FACTOR, Reference, make_reference
 from mfpipe.accuracy.pareto import budget_stack
 from mfpipe.accuracy.regions import effect_region
-from mfpipe.accuracy.variants import OFF, reference_data, stacks, with_setting
+from mfpipe.accuracy.variants import OFF, at_size, reference_data, stacks, with_setting
 from mfpipe.loader import load
-from mfpipe.scheduler import Renderer, with_overrides
+from mfpipe.scheduler import Renderer
 from mfpipe_schemas import Pipeline
 
 MARGIN = 0.1
@@ -380,7 +380,7 @@ def budget_answers(
     """Per backend of the study, the budget's answer for the budget stack (checked by renders
     when render is True, see checked); pipeline is the study's, at the size the report names."""
     stack = budget_stack(report.rows)
-    pipeline = with_overrides(pipeline, None, tuple(report.meta["size"]))
+    pipeline = at_size(pipeline, tuple(report.meta["size"]))
     region_frames = max(report.meta["reference_frames"])
     out = []
     for backend in dict.fromkeys(r["backend"] for r in report.rows):

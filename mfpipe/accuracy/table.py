@@ -161,8 +161,19 @@ def truth_lines(report: Report) -> list[str]:
     return [BIAS_NOTE] if any(r.get("truth") == "bias" for r in report.rows) else []
 
 
+def scaled_lines(meta: dict) -> list[str]:
+    """Which pass sizes the study scaled with the image (variants.at_size), where it did."""
+    scaled = meta.get("scaled") or {}
+    if not scaled:
+        return []
+    written = "x".join(map(str, meta["as_written_size"]))
+    moved = ", ".join(f"{name} {a} -> {b}" for name, (a, b) in scaled.items())
+    return [f"scaled with the image from the pipeline's {written}: {moved} (texels per pixel kept)"]
+
+
 def report_table(report: Report) -> str:
     """Every part of the table, blank lines between."""
-    parts = [curves(report), truth_lines(report), timing_lines(report.meta)]
+    parts = [curves(report), scaled_lines(report.meta), truth_lines(report)]
+    parts.append(timing_lines(report.meta))
     parts.append(warning_lines(report.meta))
     return "\n\n".join("\n".join(p) for p in parts if p)

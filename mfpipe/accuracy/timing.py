@@ -10,9 +10,12 @@ a plan of n = 1, such as `off`, is timed by restarting its one frame, the restar
 counted). A fixed calibration configuration (the pipeline without effects) stays open for the
 whole phase and a block of it is timed before and after every block of the configuration
 (C, A, C, A, ..., C): the fastest of the configuration's blocks over the fastest of the
-calibration blocks around them (the blocks least disturbed by other processes, all within
-a second) cancels the machine's drift and most of other processes' load: the measurement's
-`frame_relative`. A run of n frames
+calibration blocks around them: each block over the geometric mean of the two calibration
+blocks on either side (all within a fraction of a second) cancels the machine's drift and
+most of other processes' load, and the median of these ratios over every pair of every
+repeat is the configuration's `frame_relative` (medians of ratios paired in time, which
+reproduced best between runs of the study among the estimators tried: fastest block over
+fastest calibration block, pooled minima, absolute times). A run of n frames
 is modelled as setup + n * frame, which a few full runs check (`model_check`). The load average
 before and after is recorded, and a run whose load exceeded the cores is marked `loaded`.
 """
@@ -58,14 +61,28 @@ class Config:
 
 @dataclass(frozen=True)
 class Sample:
-    """One measurement: set-up seconds, seconds per frame (median of its blocks), its fastest
-    block over the fastest calibration block around them, the block's frames and when."""
+    """One measurement: set-up seconds, seconds per frame (median of its blocks), each block's
+    log ratio to the calibration blocks around it (paired_logs), the block's frames and when."""
 
     setup: float
     frame: float
-    relative: float
+    logs: tuple[float, ...]
     block: int
     at: float
+
+    @property
+    def relative(self) -> float:
+        """The measurement's frame time relative to the calibration: its median paired ratio."""
+        return math.exp(statistics.median(self.logs))
+
+
+def paired_logs(mine: list[float], around: list[float]) -> tuple[float, ...]:
+    """log(block i / geometric mean of calibration blocks i and i + 1) for each block i of a
+    measurement timed C, A, C, A, ..., C."""
+    return tuple(
+        math.log(x) - 0.5 * (math.log(around[i]) + math.log(around[i + 1]))
+        for i, x in enumerate(mine)
+    )
 
 
 def configurations(jobs: list[Job]) -> dict[str, Config]:
@@ -154,8 +171,8 @@ def measure(config: Config, calibrate: Callable[[], float]) -> Sample:
             for _ in range(PAIRS):
                 mine.append(per_frame(renderer, block))
                 around.append(calibrate())
-    relative = min(mine) / min(around)  # the least disturbed blocks, within a second
-    return Sample(setup, statistics.median(mine), relative, block, time.perf_counter())
+    logs = paired_logs(mine, around)
+    return Sample(setup, statistics.median(mine), logs, block, time.perf_counter())
 
 
 def full_run(config: Config, frames: int) -> float:
@@ -211,16 +228,18 @@ class Machine:
 
 def summary(samples: list[Sample]) -> dict:
     """The timing columns of a configuration from its samples: set-up and frame times (median,
-    min, max over the repeats) and its frame time relative to the calibration (median, and the
-    min and max over the repeats: its spread, which says which others it cannot be told from)."""
+    min, max over the repeats) and its frame time relative to the calibration (the median
+    paired ratio over every block of every repeat, and the min and max of the repeats' own:
+    its spread, which says which others it cannot be told from)."""
     frames = [1000 * s.frame for s in samples]
     relative = [s.relative for s in samples]
+    pooled = math.exp(statistics.median(x for s in samples for x in s.logs))
     return {
         "setup_seconds": statistics.median(s.setup for s in samples),
         "frame_ms_median": statistics.median(frames),
         "frame_ms_min": min(frames),
         "frame_ms_max": max(frames),
-        "frame_relative": statistics.median(relative),
+        "frame_relative": pooled,
         "frame_relative_min": min(relative),
         "frame_relative_max": max(relative),
         "repeats": len(samples),

@@ -8,10 +8,13 @@ reader sees what simulating them buys. Nothing here names an effect.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterator
 
 from mfpipe import effects
 from mfpipe.effects import KERNEL_SWEEP, Sweep
+from mfpipe.loader import validate
+from mfpipe.scheduler import with_overrides
 from mfpipe_schemas import Pipeline
 
 ALL = "all"
@@ -30,6 +33,19 @@ EFFECT_SWEEPS: dict[str, Sweep] = {
 """The effects' own sweeps (their rules'), by name; effects sharing one are swept together."""
 SWEEPS = (KERNEL_SWEEP.name, "format", *(n for n in EFFECT_SWEEPS if n != KERNEL_SWEEP.name))
 """Every sweep, in report order: the kernel, the accumulation format, then the effects' own."""
+
+
+def at_size(pipeline: Pipeline, size: tuple[int, int] | None) -> Pipeline:
+    """The pipeline a study of it renders: at its output size (when given), with the fields
+    that size a pass (the shadow map) scaled with the image, so that texels per pixel stay as
+    written and a small study measures what the pipeline's own size shows (a 2048 map drawn
+    for a 128x72 image would be exact where the 960x540 image is not, and most of its time)."""
+    if size is None or tuple(size) == tuple(pipeline.output.size):
+        return pipeline
+    width, height = pipeline.output.size
+    factor = math.sqrt(size[0] * size[1] / (width * height))
+    data = effects.image_scaled(with_overrides(pipeline, None, size).model_dump(), factor)
+    return validate(data, f"the study's size {size[0]}x{size[1]}")
 
 
 def stacks(pipeline: Pipeline) -> dict[str, dict]:
@@ -63,9 +79,19 @@ def options(data: dict, sweep: Sweep, costlier: bool = True) -> tuple:
     option that moves the limit up to the stack's as written (the more accurate and costlier
     ones, such as a larger shadow map, are left to `mfpipe accuracy --full`)."""
     written = _option(data, sweep)
+    values = sweep.values(written, _least(data, sweep))
     if costlier or not sweep.moves_limit or written is None:
-        return sweep.options
-    return tuple(o for o in sweep.options if o <= written) or (written,)
+        return values
+    return tuple(o for o in values if o <= written) or (written,)
+
+
+def _least(data: dict, sweep: Sweep) -> int:
+    """The least value a relative sweep may set: the schema's bound of its field (1 else)."""
+    if sweep.relative:
+        for effect in data["effects"]:
+            if _has(effect, sweep.name):
+                return effects.lower_bound(effects.rule_for(effect).schema, sweep.path[0])
+    return 1
 
 
 def variants(
@@ -146,7 +172,7 @@ def with_setting(data: dict, sweep: str, setting: str) -> dict:
         fmt, rounding = setting.split()
         return {**data, "accumulation": {"format": fmt, "rounding": rounding, "seed": 0}}
     found = EFFECT_SWEEPS[sweep]
-    option = next(o for o in found.options if found.label.format(o) == setting)
+    option = next(o for o in options(data, found) if found.label.format(o) == setting)
     return _swept(data, found, option)
 
 

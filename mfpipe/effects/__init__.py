@@ -7,6 +7,7 @@ its schema model in that union plus its rule module here; see base.EffectRule.
 
 from __future__ import annotations
 
+import math
 from importlib import import_module
 from typing import Any, get_args
 
@@ -35,6 +36,27 @@ def enabled(pipeline: Pipeline) -> list[tuple[EffectRule, Any]]:
     return [(rule, e) for rule in RULES if (e := pipeline.effect(rule.type)) is not None]
 
 
+def image_scaled(data: dict[str, Any], factor: float) -> dict[str, Any]:
+    """Pipeline data with each effect's fields that size a pass (EffectRule.image_sized, the
+    shadow map) scaled by factor, rounded up and at least the schema's lower bound: drawn at
+    factor times the image's width and height, such a pass keeps its texels per pixel."""
+    effects = []
+    for effect in data.get("effects", []):
+        rule, effect = rule_for(effect), dict(effect)
+        for name in rule.image_sized():
+            if name in effect:
+                least = lower_bound(rule.schema, name)
+                effect[name] = max(least, math.ceil(effect[name] * factor))
+        effects.append(effect)
+    return {**data, "effects": effects}
+
+
+def lower_bound(schema: type[BaseModel], name: str) -> int:
+    """The least value the schema allows for an integer field (its `ge`, else 1)."""
+    bounds = [m.ge for m in schema.model_fields[name].metadata if getattr(m, "ge", None)]
+    return int(max(bounds, default=1))
+
+
 def varying(pipeline: Pipeline) -> list[tuple[EffectRule, Any]]:
     """(rule, effect) for each enabled effect that varies something per frame."""
     return [(rule, e) for rule, e in enabled(pipeline) if rule.varying(e, pipeline)]
@@ -50,6 +72,8 @@ __all__ = [
     "EffectRule",
     "Sweep",
     "enabled",
+    "image_scaled",
+    "lower_bound",
     "rule_for",
     "varying",
 ]

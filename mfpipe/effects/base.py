@@ -12,6 +12,7 @@ names an effect.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Any, ClassVar, Literal
 
@@ -96,10 +97,22 @@ class Sweep:
     moves_limit: bool = False
     """True when the option changes what the multi-frame converges to (SSAO samples, shadow
     map size): the reference is then the most accurate (largest) option, not the stack."""
+    relative: bool = False
+    """True when the options are shares of the value as written (a resolution, such as the
+    shadow map's, that a study at a reduced size scales with the image): the values swept are
+    values(written)."""
 
     def apply(self, effect: dict, option: object) -> dict:
         """The effect (as data) with this option set."""
         return _set(effect, self.path, option)
+
+    def values(self, written: object, least: int = 1) -> tuple:
+        """The option values swept around the value as written (the options themselves unless
+        relative; relative ones rounded up, as image_scaled rounds, and at least `least`)."""
+        if not self.relative or not isinstance(written, int | float):
+            return self.options
+        shares = self.options
+        return tuple(dict.fromkeys(max(least, math.ceil(written * s)) for s in shares))
 
 
 def _set(data: dict, path: tuple[str, ...], value: object) -> dict:
@@ -169,6 +182,12 @@ class EffectRule:
     def type(self) -> str:
         """The schema's effect type string."""
         return self.schema.model_fields["type"].default
+
+    def image_sized(self) -> tuple[str, ...]:
+        """The effect's fields that size one of its passes (Pass.sized_by, e.g. the shadow
+        map's map_size): resolutions that go with the image's."""
+        passes = (*self.passes_before, *self.passes_after)
+        return tuple(p.sized_by.split(".", 1)[1] for p in passes if p.sized_by)
 
     def varying(self, effect: Any, pipeline: Pipeline) -> frozenset[str]:
         """The inputs this enabled effect varies per frame (all of its inputs by default)."""

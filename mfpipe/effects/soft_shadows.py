@@ -115,7 +115,7 @@ class SoftShadowsRule(EffectRule):
     reference = "raytraced"
     sweeps = (
         KERNEL_SWEEP,
-        Sweep("shadow_map", (512, 1024, 2048, 4096), ("map_size",), moves_limit=True),
+        Sweep("shadow_map", (0.25, 0.5, 1, 2), ("map_size",), moves_limit=True, relative=True),
     )
     controls = (
         Control("azimuth", "degrees", -180.0, 180.0, 1.0, light=True),

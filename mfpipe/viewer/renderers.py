@@ -12,9 +12,8 @@ from typing import Any
 
 import numpy as np
 
-from mfpipe import plugins
+from mfpipe import effects, plugins
 from mfpipe.scheduler import Renderer
-from mfpipe_schemas.effects import MIN_MAP_SIZE
 
 PREVIEW_SCALE = 0.5
 """Width and height of the frames drawn while moving, as shares of the full size."""
@@ -47,9 +46,7 @@ def previewed(data: dict[str, Any]) -> dict[str, Any]:
         if effect.get("type") == "ssao":
             given = effect.get("samples_per_frame", PREVIEW_SSAO_SAMPLES)
             effect["samples_per_frame"] = min(int(given), PREVIEW_SSAO_SAMPLES)
-        if effect.get("type") == "soft_shadows" and "map_size" in effect:
-            effect["map_size"] = max(MIN_MAP_SIZE, math.ceil(effect["map_size"] * PREVIEW_SCALE))
-    return small
+    return effects.image_scaled(small, PREVIEW_SCALE)
 
 
 def preview_size(size: tuple[int, int]) -> tuple[int, int]:

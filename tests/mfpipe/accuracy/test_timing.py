@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import itertools
+import math
 
 import pytest
 
@@ -34,7 +35,7 @@ class FakeClock:
         return Sample(
             setup=0.01 * config.data["cost"],
             frame=frame,
-            relative=frame / around,
+            logs=(math.log(frame / around),),
             block=8,
             at=self.now,
         )
@@ -195,6 +196,19 @@ def test_the_model_is_checked_against_full_runs(monkeypatch) -> None:
     modelled = sorted(c["modelled_seconds"] for c in checks)
     assert modelled[0] == pytest.approx(0.1 + 4 * 0.01)
     assert all(c["ratio"] == pytest.approx(0.2 / c["modelled_seconds"]) for c in checks)
+
+
+def test_paired_ratios_cancel_a_drift_between_calibration_blocks() -> None:
+    """Blocks timed C, A, C, A, ..., C while the machine slows steadily (exponentially in
+    time): each block over the geometric mean of the calibration blocks on either side is the
+    configuration's cost ratio exactly, where fastest over fastest is not."""
+    speed = [math.exp(0.2 * t) for t in range(9)]  # C at even t, A (cost 3) at odd t
+    around, mine = speed[0::2], [3.0 * s for s in speed[1::2]]
+    logs = timing.paired_logs(mine, around)
+    assert len(logs) == len(mine) and all(v == pytest.approx(math.log(3.0)) for v in logs)
+    assert min(mine) / min(around) != pytest.approx(3.0, rel=0.05)
+    sample = Sample(0.0, 0.0, logs, 8, 0.0)
+    assert sample.relative == pytest.approx(3.0)
 
 
 def test_off_and_on_are_timed_the_same_way_between_calibration_blocks(backend: str) -> None:
