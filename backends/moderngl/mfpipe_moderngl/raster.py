@@ -13,6 +13,7 @@ from mfpipe.contract import Frame, Plan, PreparedScene
 from mfpipe.errors import BackendUnavailable
 from mfpipe_moderngl.context import Session, mat4, read_texture
 from mfpipe_moderngl.members import uniform
+from mfpipe_moderngl.tile_raster import TileRaster
 
 # Fill rule, as Mesa llvmpipe 22.3 rasterizes into these framebuffers (measured with squares
 # and fans whose edges pass exactly through pixel centres): a centre on an edge belongs to the
@@ -75,6 +76,15 @@ def surface_normals(scene: PreparedScene, faces: np.ndarray, points: np.ndarray)
     return normals
 
 
+def camera_uniforms(program: moderngl.Program, plan: Plan, frame: Frame) -> None:
+    """The vertex stage's uniforms (geometry.vert.glsl) of the plan's camera and the frame."""
+    uniform(program, "view").write(mat4(plan.camera.view))
+    uniform(program, "proj").write(mat4(plan.camera.proj))
+    uniform(program, "lens_offset").value = tuple(frame["lens_offset"].tolist())
+    uniform(program, "lens_focus").value = plan.uniforms["geometry"]["lens_focus"].value
+    uniform(program, "clip_offset").value = tuple(frame["clip_offset"].tolist())
+
+
 class GeometryPass:
     """G-buffer at the output size: world position with w = face index + 1, float32 depth."""
 
@@ -111,20 +121,26 @@ class GeometryPass:
         self.position = res.texture(size, 4, "f4")
         self.depth = res.depth_texture(size)
         self.framebuffer = res.framebuffer([self.position], self.depth)
+        self.session = session
+        self.tile: TileRaster | None = None
+        """A tile's rasterization, made for the first tile drawn."""
+        self.tiled = False
+        """Whether the last frame drawn was a tile's."""
 
     def run(self, plan: Plan, frame: Frame) -> None:
         """Clear (colour 0, depth 0) and draw every triangle: depth GREATER (reversed-Z), back
-        faces culled."""
-        program = self.program
-        uniform(program, "view").write(mat4(plan.camera.view))
-        uniform(program, "proj").write(mat4(plan.camera.proj))
-        uniform(program, "lens_offset").value = tuple(frame["lens_offset"].tolist())
-        uniform(program, "lens_focus").value = plan.uniforms["geometry"]["lens_focus"].value
-        uniform(program, "clip_offset").value = tuple(frame["clip_offset"].tolist())
+        faces culled; a tile with the image's rasterization (tile_raster)."""
         self.framebuffer.use()
         self.framebuffer.clear(0.0, 0.0, 0.0, 0.0, depth=0.0)
-        ox, oy, width, height = plan.image
-        self.ctx.viewport = (-ox, -oy, width, height)  # a tile: its window of the image
+        self.tiled = plan.window is not None
+        if self.tiled:
+            if self.tile is None:
+                self.tile = TileRaster(self.session, plan.size)
+            camera_uniforms(self.tile.program, plan, frame)
+            self.tile.draw(plan, self.position)
+            return
+        camera_uniforms(self.program, plan, frame)
+        self.ctx.viewport = (0, 0, *plan.size)
         self.ctx.enable_only(moderngl.DEPTH_TEST | moderngl.CULL_FACE)
         self.ctx.depth_func = ">"
         self.vao.render(moderngl.TRIANGLES)
@@ -134,7 +150,7 @@ class GeometryPass:
         albedo image: from the face index and world position of the read-back positions (zeros
         off cover)."""
         if what == "depth":
-            return read_texture(self.depth)[..., 0]
+            return self.tile.depth() if self.tile and self.tiled else read_texture(self.depth)[..., 0]
         position = read_texture(self.position)
         if what == "position":
             return position[..., :3]
