@@ -23,7 +23,7 @@ from mfpipe.render_file import render_to_file
 from mfpipe.scheduler import Renderer
 from mfpipe.stop_signals import StopRequests
 
-SIZE, TILE, FRAMES = (320, 180), (64, 64), 8
+SIZE, TILE, FRAMES = (1280, 720), (256, 256), 3
 
 
 @pytest.fixture(scope="module")
@@ -61,16 +61,12 @@ def test_tiles_give_the_untiled_image(backend: str, untiled: dict) -> None:
     image, ao, plan, scene = _untiled(backend, untiled)
     band = tiles.guard_band(plan)  # type: ignore[arg-type]
     assert band == tiles.reach(plan) > 0  # type: ignore[arg-type]
-    corners = [(y, x) for y in range(64, 180, 64) for x in range(64, 320, 64)]
+    (tw, th), (width, height) = TILE, SIZE
+    corners = [(y, x) for y in range(th, height, th) for x in range(tw, width, tw)]
     darkest = min(float(ao[y - 3 : y + 3, x - 3 : x + 3].min()) for y, x in corners)
     assert darkest < 0.6, "no tile corner lies where SSAO is dark"
     tiled = _tiled(backend, plan, scene, band)
-    difference = np.abs(tiled - image).max(axis=2)
-    if backend == "warp":
-        assert np.array_equal(tiled, image)
-    else:
-        assert np.mean(difference > 1e-6) <= 1e-3
-        assert difference.max() <= 1.0 / FRAMES
+    assert np.array_equal(tiled, image)
 
 
 @pytest.mark.warp
@@ -79,8 +75,10 @@ def test_without_the_guard_band_ssao_seams_show(untiled: dict) -> None:
     seams = np.abs(_tiled("warp", plan, scene, 0) - image).max(axis=2) > 1e-3
     assert seams.any()
     rows, cols = np.nonzero(seams)
-    near_border = (np.minimum(rows % 64, 63 - rows % 64) < tiles.reach(plan)) | (  # type: ignore[arg-type]
-        np.minimum(cols % 64, 63 - cols % 64) < tiles.reach(plan)  # type: ignore[arg-type]
+    reach = tiles.reach(plan)  # type: ignore[arg-type]
+    th, tw = TILE[1], TILE[0]
+    near_border = (np.minimum(rows % th, th - 1 - rows % th) < reach) | (
+        np.minimum(cols % tw, tw - 1 - cols % tw) < reach
     )
     assert near_border.all()
 

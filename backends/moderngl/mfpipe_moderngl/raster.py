@@ -149,8 +149,10 @@ class GeometryPass:
         """Window depth (H, W), the (H, W, 3) world positions, or the (H, W, 3) normal or
         albedo image: from the face index and world position of the read-back positions (zeros
         off cover)."""
+        if what == "depth" and self.tile is not None and self.tiled:
+            return self.tile.depth()
         if what == "depth":
-            return self.tile.depth() if self.tile and self.tiled else read_texture(self.depth)[..., 0]
+            return read_texture(self.depth)[..., 0]
         position = read_texture(self.position)
         if what == "position":
             return position[..., :3]

@@ -17,6 +17,7 @@ import moderngl
 import numpy as np
 
 from mfpipe.contract import Plan
+from mfpipe.errors import BackendUnavailable
 from mfpipe_moderngl.context import Session
 from mfpipe_moderngl.members import uniform
 
@@ -43,18 +44,25 @@ class TileRaster:
         """The attachment-less framebuffer of the image's size (made again when it changes)."""
         if self.framebuffer is None or self.image != size:
             if self.framebuffer is not None:
+                self.res.objects.remove(self.framebuffer)
                 self.framebuffer.release()
-            self.framebuffer = self.ctx.empty_framebuffer(size)
+            try:
+                self.framebuffer = self.ctx.empty_framebuffer(size)
+            except moderngl.Error as exc:
+                raise BackendUnavailable(
+                    f"moderngl: this OpenGL driver cannot draw a tile of a {size[0]}x{size[1]} "
+                    f"image (an attachment-less framebuffer of its size: {exc}); choose a "
+                    "smaller size (--size) or the warp backend"
+                ) from None
             self.res.objects.append(self.framebuffer)
             self.image = size
         return self.framebuffer
 
     def draw(self, plan: Plan, position: moderngl.Texture) -> None:
-        """The tile's positions (cleared first) with the image's fragments, in three draws."""
+        """The tile's positions (position cleared to 0 before) with the image's fragments."""
         ox, oy, width, height = plan.image
         self.depth_bits.write(self.cleared[0])
         self.winner.write(self.cleared[1])
-        position.write(np.zeros(4 * position.width * position.height, np.float32).tobytes())
         self._framebuffer((width, height)).use()
         self.ctx.viewport = (0, 0, width, height)
         self.ctx.enable_only(moderngl.CULL_FACE)
