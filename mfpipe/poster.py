@@ -130,7 +130,7 @@ def render_poster(
     """Render plan in tiles of size tile on backend (not open) and write output row by row."""
     import OpenImageIO as oiio
 
-    band = tiles.guard_band(plan)
+    band = tiles.drawn_band(plan)
     buffer = tiles.buffer_size(plan.size, tile, band)
     grid = tiles.grid(plan.size, tile)
     width, height = plan.size

@@ -3,9 +3,10 @@
 A tile's targets hold its pixels and a guard band around them; the plan of a tile is the
 image's plan with the targets' size and the window (mfpipe.contract.Plan.window) they cover.
 The backends draw the window with the image's window coordinates (warp: the image's snapped
-coordinates and planes, only the pixels of the window; moderngl: the viewport of the whole
-image offset by the window's origin), so the sub-pixel and lens offsets, already in the image's
-pixel units, give each pixel the samples of the untiled image. SSAO takes its rotation and its
+coordinates and planes, only the pixels of the window; moderngl: the whole image's viewport,
+scissored to the window, see mfpipe_moderngl.tile_raster), so every fragment is the untiled
+image's, and the sub-pixel and lens offsets, already in the image's pixel units, give each
+pixel the samples of the untiled image. SSAO takes its rotation and its
 off-screen test from the image's pixel coordinates and reads the guard band (its largest
 radius on screen) for samples outside the tile. A shadow map does not depend on the camera:
 every tile renders the same one for the same frame (the same light sample), so the tiles agree.
@@ -15,6 +16,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import warnings
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -47,8 +49,11 @@ def grid(size: tuple[int, int], tile: tuple[int, int]) -> list[Tile]:
 
 
 MAX_BAND = 256
-"""The widest guard band drawn: past it a tile sees SSAO samples as off screen (a poster whose
-SSAO reaches farther on screen is not exact near tile borders; the reach is reported)."""
+"""The widest guard band drawn: past it a tile sees SSAO samples as off screen, so a poster
+whose SSAO reaches farther on screen (a tall one of the default city) is not exact near tile
+borders, and says so (drawn_band). A band of the whole reach would cost each
+tile (side + 2 reach)^2 pixels of work for side^2 of its own, and shrink the tiles that fit
+the memory budget (mfpipe.poster.layout) besides."""
 
 
 def reach(plan: Plan) -> int:
@@ -64,6 +69,21 @@ def reach(plan: Plan) -> int:
 def guard_band(plan: Plan) -> int:
     """The guard band a tile is drawn with: the reach, at most MAX_BAND."""
     return min(reach(plan), MAX_BAND)
+
+
+def drawn_band(plan: Plan) -> int:
+    """The guard band a render draws its tiles with (guard_band), warning once where it is
+    narrower than SSAO's reach, naming both."""
+    band, far = guard_band(plan), reach(plan)
+    if far > band:
+        warnings.warn(
+            f"output.tile: SSAO reaches up to {far} pixels on screen (its radius at the near "
+            f"plane) but tiles are drawn with a guard band of {band}: within {far} pixels of a "
+            "tile border the AO of near surfaces can differ from the untiled image's (a "
+            "smaller image or ssao.radius keeps the tiles exact)",
+            stacklevel=2,
+        )
+    return band
 
 
 def refusal(plan: Plan) -> str | None:

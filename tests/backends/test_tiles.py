@@ -11,6 +11,9 @@ on at most 0.1 % of the pixels, exact to 1e-6 elsewhere.
 
 from __future__ import annotations
 
+import re
+import warnings
+
 import numpy as np
 import pytest
 
@@ -143,3 +146,27 @@ def test_auto_tiles_only_what_does_not_fit(monkeypatch: pytest.MonkeyPatch) -> N
     assert job is not None and job.tile[0] % poster.TILE_STEP == 0
     with pytest.raises(PipelineError, match=r"output.tile: .*save_frames"):
         poster.tiled_layout(pipeline, "warp", {"save_frames": True})
+
+
+@pytest.mark.warp
+def test_a_band_narrower_than_ssao_reach_warns_once_naming_it(
+    tmp_path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    pipeline = default_pipeline()
+    tiled = pipeline.model_copy(
+        update={"output": pipeline.output.model_copy(update={"tile": (32, 32)})}
+    )
+
+    def notes(path: str) -> list[str]:
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            render_to_file(tiled, tmp_path / path, "warp", 1, (96, 54))
+        return [str(w.message) for w in caught if "guard band" in str(w.message)]
+
+    assert notes("exact.png") == []  # the band covers the reach at this size
+    monkeypatch.setattr(tiles, "MAX_BAND", 2)
+    (note,) = notes("short.png")
+    found = re.search(r"reaches up to (\d+) pixels .* guard band of 2\b", note)
+    assert found is not None and int(found[1]) > 2
+    _, meta = read_image(tmp_path / "short.png")
+    assert meta["band"] == "2" and meta["reach"] == found[1]
