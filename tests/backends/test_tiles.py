@@ -102,21 +102,22 @@ def test_grid_and_windows_cover_the_image() -> None:
         assert x + buffer[0] <= 100 and y + buffer[1] <= 70
 
 
-@pytest.mark.warp
-def test_cli_tiles_write_the_untiled_file_and_a_stop_leaves_tiles_out(tmp_path) -> None:
+def test_cli_tiles_write_the_untiled_file_and_a_stop_leaves_tiles_out(
+    backend: str, tmp_path
+) -> None:
     pipeline = default_pipeline()
-    whole = render_to_file(pipeline, tmp_path / "u.png", "warp", 2, (96, 54))
+    whole = render_to_file(pipeline, tmp_path / "u.png", backend, 2, (96, 54))
     tiled_pipeline = pipeline.model_copy(
         update={"output": pipeline.output.model_copy(update={"tile": (32, 32)})}
     )
-    written = render_to_file(tiled_pipeline, tmp_path / "t.png", "warp", 2, (96, 54))
+    written = render_to_file(tiled_pipeline, tmp_path / "t.png", backend, 2, (96, 54))
     assert written.complete and not written.missing_tiles
     a, meta = read_image(tmp_path / "t.png")
     b, _ = read_image(whole.output)
     assert np.array_equal(a, b) and meta["tiles"] == "6"
     for suffix in (".tif", ".exr", ".jpg"):  # the same bytes as write_image's in each type
-        whole = render_to_file(pipeline, tmp_path / f"u{suffix}", "warp", 2, (96, 54))
-        render_to_file(tiled_pipeline, tmp_path / f"t{suffix}", "warp", 2, (96, 54))
+        whole = render_to_file(pipeline, tmp_path / f"u{suffix}", backend, 2, (96, 54))
+        render_to_file(tiled_pipeline, tmp_path / f"t{suffix}", backend, 2, (96, 54))
         assert np.array_equal(read_image(whole.output)[0], read_image(tmp_path / f"t{suffix}")[0])
     stop = StopRequests()
 
@@ -125,7 +126,7 @@ def test_cli_tiles_write_the_untiled_file_and_a_stop_leaves_tiles_out(tmp_path) 
             stop.signum = 2
 
     stopped = render_to_file(
-        tiled_pipeline, tmp_path / "s.png", "warp", 2, (96, 54), stop=stop,
+        tiled_pipeline, tmp_path / "s.png", backend, 2, (96, 54), stop=stop,
         tile_progress=after_first,
     )  # fmt: skip
     assert stopped.signal == 2 and not stopped.complete

@@ -97,8 +97,9 @@ class GeometryPass:
 
     @staticmethod
     def memory(scene: PreparedScene, plan: Plan) -> int:
-        """Bytes per pixel of the position target and the float32 depth."""
-        return plan.size[0] * plan.size[1] * (16 + 4)
+        """Bytes per pixel of the position target and the float32 depth (a tile's: and the
+        depth and winner images of tile_raster)."""
+        return plan.size[0] * plan.size[1] * (16 + 4 + (8 if plan.window is not None else 0))
 
     def __init__(
         self, session: Session, scene: PreparedScene, plan: Plan, passes: Mapping[str, Any]
