@@ -6,8 +6,9 @@
 In one run, on this machine: the default pipeline's multi-frame untiled (a backend open on the
 image, the clock started after open), then in tiles (mfpipe.tiles.render_tile of every tile
 with its guard band, one backend open on the tiles' targets), both best of --repeat; it
-prints the two wall times, their ratio and whether the tiled image is the untiled one bit for
-bit, with the load average before and after. Not a test (no timing is asserted).
+prints the two wall and CPU times (CPU: every thread of the process), their ratios and whether
+the tiled image is the untiled one bit for bit, with the load average before and after. Not a
+test (no timing is asserted).
 """
 
 from __future__ import annotations
@@ -25,24 +26,31 @@ from mfpipe.plugins import create
 from mfpipe.scheduler import Renderer
 
 
-def _untiled(backend: str, plan: Plan, scene: PreparedScene) -> tuple[float, np.ndarray]:
+def _since(start: tuple[float, float]) -> tuple[float, float]:
+    """Wall and CPU seconds (every thread of this process: the renderer's too) since start."""
+    return time.perf_counter() - start[0], time.process_time() - start[1]
+
+
+def _untiled(
+    backend: str, plan: Plan, scene: PreparedScene
+) -> tuple[tuple[float, float], np.ndarray]:
     """Seconds of the untiled multi-frame (open not counted) and its image."""
     chosen = create(backend)
     chosen.open(scene, plan)
     try:
-        start = time.perf_counter()
+        start = time.perf_counter(), time.process_time()
         for i in range(plan.frames):
             chosen.render(plan.samples.frame(i), plan.dirty(i))
             chosen.accumulate(1.0 / (i + 1))
         chosen.sync()
-        return time.perf_counter() - start, chosen.read("accumulated")
+        return _since(start), chosen.read("accumulated")
     finally:
         chosen.close()
 
 
 def _tiled(
     backend: str, plan: Plan, scene: PreparedScene, tile: tuple[int, int]
-) -> tuple[float, np.ndarray]:
+) -> tuple[tuple[float, float], np.ndarray]:
     """Seconds of every tile's multi-frame (open not counted) and the assembled image."""
     band = tiles.guard_band(plan)
     grid = tiles.grid(plan.size, tile)
@@ -51,11 +59,11 @@ def _tiled(
     chosen.open(scene, tiles.tile_plan(plan, grid[0], band, buffer))
     image = np.zeros((plan.size[1], plan.size[0], 4), np.float32)
     try:
-        start = time.perf_counter()
+        start = time.perf_counter(), time.process_time()
         for t in grid:
             pixels = tiles.render_tile(chosen, plan, t, band)
             image[t.y : t.y + t.height, t.x : t.x + t.width] = pixels
-        return time.perf_counter() - start, image
+        return _since(start), image
     finally:
         chosen.close()
 
@@ -80,8 +88,10 @@ def main() -> None:
         parts = min((_tiled(backend, plan, scene, tile) for _ in range(args.repeat)),  # type: ignore[arg-type]
                     key=lambda run: run[0])  # fmt: skip
         same = np.array_equal(whole[1], parts[1])
+        (wall, cpu), (tiled_wall, tiled_cpu) = whole[0], parts[0]
         print(f"{backend} {args.size} tiles {args.tile}, {args.frames} frames: untiled "
-              f"{whole[0]:.2f} s, tiled {parts[0]:.2f} s, ratio {parts[0] / whole[0]:.2f}, "
+              f"{wall:.2f} s ({cpu:.2f} s CPU), tiled {tiled_wall:.2f} s ({tiled_cpu:.2f} s "
+              f"CPU), ratio {tiled_wall / wall:.2f} wall, {tiled_cpu / cpu:.2f} CPU, "
               f"bit-identical {same}")  # fmt: skip
     print(f"load after {os.getloadavg()[0]:.2f}")
 
