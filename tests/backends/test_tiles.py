@@ -11,6 +11,9 @@ on at most 0.1 % of the pixels, exact to 1e-6 elsewhere.
 
 from __future__ import annotations
 
+import re
+import warnings
+
 import numpy as np
 import pytest
 
@@ -23,7 +26,7 @@ from mfpipe.render_file import render_to_file
 from mfpipe.scheduler import Renderer
 from mfpipe.stop_signals import StopRequests
 
-SIZE, TILE, FRAMES = (320, 180), (64, 64), 8
+SIZE, TILE, FRAMES = (1280, 720), (256, 256), 3
 
 
 @pytest.fixture(scope="module")
@@ -61,16 +64,12 @@ def test_tiles_give_the_untiled_image(backend: str, untiled: dict) -> None:
     image, ao, plan, scene = _untiled(backend, untiled)
     band = tiles.guard_band(plan)  # type: ignore[arg-type]
     assert band == tiles.reach(plan) > 0  # type: ignore[arg-type]
-    corners = [(y, x) for y in range(64, 180, 64) for x in range(64, 320, 64)]
+    (tw, th), (width, height) = TILE, SIZE
+    corners = [(y, x) for y in range(th, height, th) for x in range(tw, width, tw)]
     darkest = min(float(ao[y - 3 : y + 3, x - 3 : x + 3].min()) for y, x in corners)
     assert darkest < 0.6, "no tile corner lies where SSAO is dark"
     tiled = _tiled(backend, plan, scene, band)
-    difference = np.abs(tiled - image).max(axis=2)
-    if backend == "warp":
-        assert np.array_equal(tiled, image)
-    else:
-        assert np.mean(difference > 1e-6) <= 1e-3
-        assert difference.max() <= 1.0 / FRAMES
+    assert np.array_equal(tiled, image)
 
 
 @pytest.mark.warp
@@ -79,8 +78,10 @@ def test_without_the_guard_band_ssao_seams_show(untiled: dict) -> None:
     seams = np.abs(_tiled("warp", plan, scene, 0) - image).max(axis=2) > 1e-3
     assert seams.any()
     rows, cols = np.nonzero(seams)
-    near_border = (np.minimum(rows % 64, 63 - rows % 64) < tiles.reach(plan)) | (  # type: ignore[arg-type]
-        np.minimum(cols % 64, 63 - cols % 64) < tiles.reach(plan)  # type: ignore[arg-type]
+    reach = tiles.reach(plan)  # type: ignore[arg-type]
+    th, tw = TILE[1], TILE[0]
+    near_border = (np.minimum(rows % th, th - 1 - rows % th) < reach) | (
+        np.minimum(cols % tw, tw - 1 - cols % tw) < reach
     )
     assert near_border.all()
 
@@ -101,21 +102,22 @@ def test_grid_and_windows_cover_the_image() -> None:
         assert x + buffer[0] <= 100 and y + buffer[1] <= 70
 
 
-@pytest.mark.warp
-def test_cli_tiles_write_the_untiled_file_and_a_stop_leaves_tiles_out(tmp_path) -> None:
+def test_cli_tiles_write_the_untiled_file_and_a_stop_leaves_tiles_out(
+    backend: str, tmp_path
+) -> None:
     pipeline = default_pipeline()
-    whole = render_to_file(pipeline, tmp_path / "u.png", "warp", 2, (96, 54))
+    whole = render_to_file(pipeline, tmp_path / "u.png", backend, 2, (96, 54))
     tiled_pipeline = pipeline.model_copy(
         update={"output": pipeline.output.model_copy(update={"tile": (32, 32)})}
     )
-    written = render_to_file(tiled_pipeline, tmp_path / "t.png", "warp", 2, (96, 54))
+    written = render_to_file(tiled_pipeline, tmp_path / "t.png", backend, 2, (96, 54))
     assert written.complete and not written.missing_tiles
     a, meta = read_image(tmp_path / "t.png")
     b, _ = read_image(whole.output)
     assert np.array_equal(a, b) and meta["tiles"] == "6"
     for suffix in (".tif", ".exr", ".jpg"):  # the same bytes as write_image's in each type
-        whole = render_to_file(pipeline, tmp_path / f"u{suffix}", "warp", 2, (96, 54))
-        render_to_file(tiled_pipeline, tmp_path / f"t{suffix}", "warp", 2, (96, 54))
+        whole = render_to_file(pipeline, tmp_path / f"u{suffix}", backend, 2, (96, 54))
+        render_to_file(tiled_pipeline, tmp_path / f"t{suffix}", backend, 2, (96, 54))
         assert np.array_equal(read_image(whole.output)[0], read_image(tmp_path / f"t{suffix}")[0])
     stop = StopRequests()
 
@@ -124,7 +126,7 @@ def test_cli_tiles_write_the_untiled_file_and_a_stop_leaves_tiles_out(tmp_path) 
             stop.signum = 2
 
     stopped = render_to_file(
-        tiled_pipeline, tmp_path / "s.png", "warp", 2, (96, 54), stop=stop,
+        tiled_pipeline, tmp_path / "s.png", backend, 2, (96, 54), stop=stop,
         tile_progress=after_first,
     )  # fmt: skip
     assert stopped.signal == 2 and not stopped.complete
@@ -145,3 +147,27 @@ def test_auto_tiles_only_what_does_not_fit(monkeypatch: pytest.MonkeyPatch) -> N
     assert job is not None and job.tile[0] % poster.TILE_STEP == 0
     with pytest.raises(PipelineError, match=r"output.tile: .*save_frames"):
         poster.tiled_layout(pipeline, "warp", {"save_frames": True})
+
+
+@pytest.mark.warp
+def test_a_band_narrower_than_ssao_reach_warns_once_naming_it(
+    tmp_path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    pipeline = default_pipeline()
+    tiled = pipeline.model_copy(
+        update={"output": pipeline.output.model_copy(update={"tile": (32, 32)})}
+    )
+
+    def notes(path: str) -> list[str]:
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            render_to_file(tiled, tmp_path / path, "warp", 1, (96, 54))
+        return [str(w.message) for w in caught if "guard band" in str(w.message)]
+
+    assert notes("exact.png") == []  # the band covers the reach at this size
+    monkeypatch.setattr(tiles, "MAX_BAND", 2)
+    (note,) = notes("short.png")
+    found = re.search(r"reaches up to (\d+) pixels .* guard band of 2\b", note)
+    assert found is not None and int(found[1]) > 2
+    _, meta = read_image(tmp_path / "short.png")
+    assert meta["band"] == "2" and meta["reach"] == found[1]
