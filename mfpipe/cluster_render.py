@@ -50,12 +50,14 @@ def render_on_cluster(
     stop: StopRequests | None = None,
     progress: OnFrames | None = None,
     planned: Callable[[Plan], None] | None = None,
+    scene: PreparedScene | None = None,
 ) -> BlockRun:
     """Render the pipeline's multi-frame (overrides applied) on the named scheduler; planned is
-    called with the plan once the cluster is up, before the blocks are sent."""
+    called with the plan once the cluster is up, before the blocks are sent; scene: the
+    pipeline's scene prepared already (else prepared here)."""
     blocks.refuse(pipeline)
     started = time.perf_counter()
-    scene = prepare_scene(pipeline.scene)
+    scene = prepare_scene(pipeline.scene) if scene is None else scene
     plan = make_plan(pipeline, scene)
     run = BlockRun(blocks.Merged(), plan, scene, {"prepare": time.perf_counter() - started})
     spec = backend or pipeline.backends

@@ -15,9 +15,11 @@ import dataclasses
 import math
 import time
 import warnings
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -95,7 +97,7 @@ STORED = {"uint8": np.uint8}
 float32, as OpenImageIO's own rounding to 16 bits differs from this one on a few values)."""
 
 
-def _pixels(image: np.ndarray, suffix: str) -> np.ndarray:
+def file_pixels(image: np.ndarray, suffix: str) -> np.ndarray:
     """Linear float pixels as the file stores them (see imageio.encode), 8-bit ones quantised
     as OpenImageIO converts float (clamp(v * 255 + 0.5) truncated), so the bytes are those of
     write_image."""
@@ -117,6 +119,89 @@ class Poster:
     seconds: float
 
 
+class Strips:
+    """Finished tiles, in any order, into the file's rows: a row of tiles (a strip) goes in as
+    scanlines once all its tiles are in and every strip above it is written; until then its
+    tiles are held here, in the file's pixel type. finish() writes the strips left, their
+    missing tiles black and transparent."""
+
+    def __init__(self, out: Any, grid: list[tiles.Tile], width: int, suffix: str) -> None:
+        self.out, self.width = out, width
+        self.blank = file_pixels(np.zeros((1, 1, 4), np.float32), suffix)
+        self.strips = {y: [t for t in grid if t.y == y] for y in sorted({t.y for t in grid})}
+        self.waiting = list(self.strips)  # the strips not written, top first
+        self.held: dict[int, np.ndarray] = {}
+        self.filled = dict.fromkeys(self.strips, 0)
+        self.done: list[int] = []
+        self.written = 0
+        """Tiles in the strips written so far."""
+
+    def add(self, tile: tiles.Tile, pixels: np.ndarray) -> None:
+        """Place a finished tile's pixels (file_pixels) and write the strips now complete."""
+        if tile.y not in self.held:
+            shape = (tile.height, self.width, self.blank.shape[2])
+            self.held[tile.y] = np.zeros(shape, self.blank.dtype)
+        self.held[tile.y][:, tile.x : tile.x + tile.width] = pixels
+        self.filled[tile.y] += 1
+        self.done.append(tile.index + 1)
+        while self.waiting and self.filled[self.waiting[0]] == len(self.strips[self.waiting[0]]):
+            self._write(self.waiting.pop(0))
+
+    def finish(self) -> None:
+        """Write the strips not written yet (a run stopped early: tiles missing)."""
+        while self.waiting:
+            self._write(self.waiting.pop(0))
+
+    def _write(self, y: int) -> None:
+        """Write strip y's scanlines (zeros where a tile is missing) and let it go."""
+        height = self.strips[y][0].height
+        rows = self.held.pop(y, None)
+        if rows is None:
+            rows = np.zeros((height, self.width, self.blank.shape[2]), self.blank.dtype)
+        if not self.out.write_scanlines(y, y + height, 0, rows):
+            raise OutputError(f"scanlines {y}..: {self.out.geterror()}")
+        self.written += len(self.strips[y])
+
+
+@contextmanager
+def poster_file(
+    output: Path, plan: Plan, tile: tuple[int, int], meta: dict[str, object]
+) -> Iterator[Strips]:
+    """The output file opened for a poster of plan in tiles of size tile (a temporary file
+    renamed over output when the block ends without an error), as Strips to add tiles to."""
+    import OpenImageIO as oiio
+
+    width, height = plan.size
+    suffix = output.suffix.lower()
+    grid = tiles.grid(plan.size, tile)
+    with atomic_path(output) as tmp:
+        meta = {**meta, "tiles": len(grid), "tile": f"{tile[0]}x{tile[1]}",
+                "band": tiles.guard_band(plan), "reach": tiles.reach(plan)}  # fmt: skip
+        out = oiio.ImageOutput.create(str(tmp))
+        spec = image_spec(output, width, height, 3 if suffix in LOSSY else 4, meta)
+        if out is None or not out.open(str(tmp), spec):
+            raise OutputError(f"{output}: cannot be written: {oiio.geterror()}")
+        try:
+            strips = Strips(out, grid, width, suffix)
+            yield strips
+            strips.finish()
+        finally:
+            out.close()
+
+
+def open_tiles(backend: Backend, scene: PreparedScene, plan: Plan, tile: tuple[int, int]) -> None:
+    """Open backend on the targets of plan's tiles of size tile (guard band included)."""
+    band = tiles.guard_band(plan)
+    buffer = tiles.buffer_size(plan.size, tile, band)
+    backend.open(scene, tiles.tile_plan(plan, tiles.grid(plan.size, tile)[0], band, buffer))
+    if backend.name == "moderngl":  # a tile is drawn through the whole image's viewport
+        try:
+            backend.check_size("image (the viewport tiles are drawn through)", plan.size)  # type: ignore[attr-defined]
+        except BaseException:
+            backend.close()
+            raise
+
+
 def render_poster(
     backend: Backend,
     plan: Plan,
@@ -128,70 +213,42 @@ def render_poster(
     progress: OnTile | None = None,
 ) -> Poster:
     """Render plan in tiles of size tile on backend (not open) and write output row by row."""
-    import OpenImageIO as oiio
-
-    band = tiles.guard_band(plan)
-    buffer = tiles.buffer_size(plan.size, tile, band)
     grid = tiles.grid(plan.size, tile)
-    width, height = plan.size
-    suffix = output.suffix.lower()
     started = time.perf_counter()
-    done: list[int] = []
-    backend.open(scene, tiles.tile_plan(plan, grid[0], band, buffer))
+    open_tiles(backend, scene, plan, tile)
     try:
-        if backend.name == "moderngl":  # a tile is drawn through the whole image's viewport
-            backend.check_size("image (the viewport tiles are drawn through)", plan.size)  # type: ignore[attr-defined]
-        with atomic_path(output) as tmp:
-            meta = {**meta, "tiles": len(grid), "tile": f"{tile[0]}x{tile[1]}", "band": band,
-                    "reach": tiles.reach(plan)}  # fmt: skip
-            out = oiio.ImageOutput.create(str(tmp))
-            spec = image_spec(output, width, height, 3 if suffix in LOSSY else 4, meta)
-            if out is None or not out.open(str(tmp), spec):
-                raise OutputError(f"{output}: cannot be written: {oiio.geterror()}")
-            try:
-                _rows(out, backend, plan, grid, band, suffix, stop, done, progress, started)
-            finally:
-                out.close()
+        with poster_file(output, plan, tile, meta) as strips:
+            _tiles(backend, plan, grid, output.suffix.lower(), stop, strips, progress, started)
     finally:
         backend.close()
-    missing = [t.index + 1 for t in grid if t.index + 1 not in done]
-    return Poster(done, missing, time.perf_counter() - started)
+    missing = [t.index + 1 for t in grid if t.index + 1 not in strips.done]
+    return Poster(strips.done, missing, time.perf_counter() - started)
 
 
-def _rows(
-    out: object,
+def _tiles(
     backend: Backend,
     plan: Plan,
     grid: list[tiles.Tile],
-    band: int,
     suffix: str,
     stop: StopRequests,
-    done: list[int],
+    strips: Strips,
     progress: OnTile | None,
     started: float,
 ) -> None:
-    """Render the grid row of tiles by row of tiles and write each row's scanlines."""
-    width = plan.size[0]
-    rows = sorted({t.y for t in grid})
-    blank = _pixels(np.zeros((1, 1, 4), np.float32), suffix)
+    """Render the grid's tiles in order into strips, until a stop signal."""
+    band = tiles.guard_band(plan)
     stop.deferred = True
-    for y in rows:
-        row = [t for t in grid if t.y == y]
-        band_rows = np.zeros((row[0].height, width, blank.shape[2]), blank.dtype)
-        for t in row:
-            if stop.signum is not None:
-                break
+    for t in grid:
+        if stop.signum is not None:
+            break
 
-            def frame(j: int, number: int = t.index + 1) -> None:
-                if progress is not None:
-                    elapsed = time.perf_counter() - started
-                    progress(TileProgress(number, len(grid), j, plan.frames, elapsed))
+        def frame(j: int, number: int = t.index + 1) -> None:
+            if progress is not None:
+                elapsed = time.perf_counter() - started
+                progress(TileProgress(number, len(grid), j, plan.frames, elapsed))
 
-            pixels = tiles.render_tile(backend, plan, t, band, None, frame)
-            band_rows[:, t.x : t.x + t.width] = _pixels(pixels, suffix)  # encoded: 1 copy
-            done.append(t.index + 1)
-        if not out.write_scanlines(y, y + row[0].height, 0, band_rows):  # type: ignore[attr-defined]
-            raise OutputError(f"scanlines {y}..: {out.geterror()}")  # type: ignore[attr-defined]
+        pixels = tiles.render_tile(backend, plan, t, band, None, frame)
+        strips.add(t, file_pixels(pixels, suffix))  # encoded: 1 copy
 
 
 def refusal(pipeline: Pipeline, plan: Plan, extras: dict[str, bool]) -> str | None:
@@ -215,6 +272,8 @@ class Job:
     scene: PreparedScene
     backend: Backend
     tile: tuple[int, int]
+    spec: str | list[str]
+    """The backend preferences backend was started from (what a cluster's workers start)."""
 
 
 def tiled_layout(
@@ -243,4 +302,4 @@ def tiled_layout(
         raise PipelineError("tiled render", [f"output.tile: {reason}"])
     with Attributed():
         plan = make_plan(pipeline, scene)
-    return scene, Job(plan, scene, chosen, tile)
+    return scene, Job(plan, scene, chosen, tile, backend or pipeline.backends)

@@ -23,8 +23,8 @@ import numpy as np
 
 from mfpipe import legend, legend_panel, plugins
 from mfpipe.agreement import AgreementReport
-from mfpipe.blocks import BlockError, serial_only
-from mfpipe.contract import Plan
+from mfpipe.blocks import serial_only
+from mfpipe.contract import Plan, PreparedScene
 from mfpipe.convergence import StopRule
 from mfpipe.imageio import check_output, write_image
 from mfpipe.poster import Job, OnTile, render_poster, tiled_layout
@@ -139,7 +139,7 @@ def render_to_file(
     called when the accumulation starts and after each frame (with a scheduler: each block;
     tile_progress after each frame of each tile of a tiled render, see mfpipe.poster).
     scheduler (mfpipe.cluster): render the frames in blocks on Dask (mfpipe.cluster_render),
-    untiled: given tiles are refused there."""
+    or, tiled, each tile as a task (mfpipe.cluster_poster), the serial tiled file bit for bit."""
     pipeline = with_overrides(pipeline, frames, size)
     output = Path(output) if output else pipeline.output.path
     requested = sorted(set(save_frames or []))
@@ -148,14 +148,12 @@ def render_to_file(
     for path in _outputs(pipeline, output, requested):
         check_output(path)
     stop = stop if stop is not None else StopRequests()  # never entered: no signal arrives
-    if scheduler is not None:
-        if isinstance(pipeline.output.tile, (list, tuple)):
-            raise BlockError("output.tile: a tiled render does not run on a scheduler yet")
-        return _on_cluster(pipeline, output, backend, scheduler, stop, started, progress)
     extras = {"save_frames": bool(requested), "check_agreement": bool(check_agreement)}
     scene, tiled = tiled_layout(pipeline, backend, extras)
     if tiled is not None:
-        return _render_tiled(pipeline, tiled, output, stop, started, tile_progress)
+        return _render_tiled(pipeline, tiled, output, stop, started, tile_progress, scheduler)
+    if scheduler is not None:
+        return _on_cluster(pipeline, output, backend, scheduler, stop, started, progress, scene)
     with Renderer(
         pipeline, backend, profile=profile, check_agreement=check_agreement, scene=scene
     ) as renderer:
@@ -185,6 +183,7 @@ def _on_cluster(
     stop: StopRequests,
     started: Callable[[Started], None] | None,
     progress: OnFrame | None,
+    scene: PreparedScene | None,
 ) -> Written:
     """Render in blocks on the scheduler (mfpipe.cluster_render) and write the frames merged."""
     from mfpipe.cluster_render import render_on_cluster
@@ -197,7 +196,7 @@ def _on_cluster(
             started(Started(label, plan.size, plan.frames, [], []))
 
     stop.deferred = True
-    run = render_on_cluster(pipeline, scheduler, backend, stop, progress, planned)
+    run = render_on_cluster(pipeline, scheduler, backend, stop, progress, planned, scene)
     done = run.merged.frames
     meta = {
         "backend": run.merged.backend,
@@ -329,24 +328,33 @@ def _render_tiled(
     stop: StopRequests,
     started: Callable[[Started], None] | None,
     progress: OnTile | None,
+    scheduler: str | None,
 ) -> Written:
-    """Render in tiles streamed into output (mfpipe.poster); the frames written are n, or 0
-    when a stop signal came before the first tile finished (the file then all transparent)."""
-    plan = job.plan
+    """Render in tiles streamed into output (mfpipe.poster; with a scheduler each tile a task,
+    mfpipe.cluster_poster); the frames written are n, or 0 when a stop signal came before the
+    first tile finished (the file then all transparent)."""
+    plan, name = job.plan, job.backend.name
+    label = name if scheduler is None else f"{name} on {scheduler}"
     if started is not None:
-        started(Started(job.backend.name, plan.size, plan.frames, [], [], tiled=True))
+        started(Started(label, plan.size, plan.frames, [], [], tiled=True))
     meta: dict[str, object] = {
-        "backend": job.backend.name,
+        "backend": name,
         "frames_planned": plan.frames,
         "pipeline": pipeline_hash(pipeline),
         "legend": legend.metadata(job.scene.keys),
         "frames": plan.frames,
     }
-    poster = render_poster(job.backend, plan, job.scene, job.tile, output, meta, stop, progress)
+    if scheduler is None:
+        poster = render_poster(job.backend, plan, job.scene, job.tile, output, meta, stop, progress)
+    else:
+        from mfpipe.cluster_poster import render_poster_on_cluster
+
+        meta["scheduler"] = scheduler
+        poster = render_poster_on_cluster(job, scheduler, job.spec, output, meta, stop, progress)
     complete = not poster.missing
     return Written(
         output=output,
-        backend=job.backend.name,
+        backend=name if scheduler is None else f"{name} ({scheduler})",
         frames=plan.frames if poster.done else 0,
         planned=plan.frames,
         frame_times=[poster.seconds / plan.frames] * (plan.frames if poster.done else 0),
