@@ -55,7 +55,9 @@ _OPEN: dict[int, tuple[str, Backend]] = {}
 worker opens it once, not once per tile; closed when the thread renders another poster."""
 
 
-def _backend(key: str, plan: Plan, scene: PreparedScene, spec: str | list[str], tile: Any):
+def _backend(
+    key: str, plan: Plan, scene: PreparedScene, spec: str | list[str], tile: tuple[int, int]
+) -> Backend:
     """This thread's backend open for key's tiles, opened (the previous one closed) when new."""
     thread = threading.get_ident()
     held = _OPEN.get(thread)
@@ -65,7 +67,7 @@ def _backend(key: str, plan: Plan, scene: PreparedScene, spec: str | list[str], 
         del _OPEN[thread]
         held[1].close()
     backend = create(spec)
-    open_tiles(backend, scene, plan, tuple(tile))
+    open_tiles(backend, scene, plan, tile)
     _OPEN[thread] = (key, backend)
     return backend
 

@@ -34,6 +34,7 @@ from mfpipe.sources.keys import LayerKeys
 from mfpipe.srgb import srgb_to_linear
 from mfpipe.stop_signals import StopRequests
 from mfpipe_schemas import Pipeline
+from mfpipe_schemas.pipeline import MAX_TARGET
 
 
 def pipeline_hash(pipeline: Pipeline) -> str:
@@ -149,7 +150,9 @@ def render_to_file(
         check_output(path)
     stop = stop if stop is not None else StopRequests()  # never entered: no signal arrives
     extras = {"save_frames": bool(requested), "check_agreement": bool(check_agreement)}
-    scene, tiled = tiled_layout(pipeline, backend, extras)
+    scene, tiled = None, None
+    if scheduler is None or _tiles_on_cluster(pipeline):
+        scene, tiled = tiled_layout(pipeline, backend, extras)
     if tiled is not None:
         return _render_tiled(pipeline, tiled, output, stop, started, tile_progress, scheduler)
     if scheduler is not None:
@@ -173,6 +176,16 @@ def render_to_file(
         }
         saved = _accumulate(renderer, output, stages, meta, stop, progress)
         return _finish(renderer, output, meta, saved, stages, stop.signum)
+
+
+def _tiles_on_cluster(pipeline: Pipeline) -> bool:
+    """Whether a render on a scheduler may run in tiles: tiles given, or auto with a side over
+    one target's (else its frames go in blocks: auto's memory rule needs the backend's own
+    estimate, and the client of a cluster need not start a backend)."""
+    tile = pipeline.output.tile
+    if tile == "auto":
+        return max(pipeline.output.size) > MAX_TARGET
+    return tile != "none"
 
 
 def _on_cluster(
