@@ -3,8 +3,8 @@
 Tiles run row by row from the top, each through all n frames (tiles outer, frames inner), so
 memory holds one tile's targets and one row of tiles in the file's pixel type (each tile is
 encoded as it finishes), never the image in float. Each finished row of tiles goes into the
-file as scanlines (OpenImageIO, any format mfpipe writes), into a temporary file renamed over
-the output at the end. A stop
+file as scanlines (Strips, OpenImageIO, any format mfpipe writes; mfpipe.cluster_poster fills
+the same Strips from tasks), into a temporary file renamed over the output at the end. A stop
 signal ends the run after the tile in progress: the rows not rendered are written black and
 transparent, the metadata names the tiles missing.
 """

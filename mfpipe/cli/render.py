@@ -148,7 +148,8 @@ def _run_flags(p: argparse.ArgumentParser) -> None:
         "--scheduler",
         type=values.scheduler,
         metavar="local[:N]|ADDRESS",
-        help=values.SCHEDULER_HELP + "; the frames go to its workers in blocks, merged in order",
+        help=values.SCHEDULER_HELP
+        + "; the frames go to its workers in blocks, merged in order (tiled: a task per tile)",
     )
     p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
 
