@@ -119,9 +119,7 @@ def accuracy(
     planned = (reference_frames, THRESHOLD, extra_frames, extra_stacks, costlier, prefixed)
     jobs = plan_jobs(base, names, frames, sweeps, modes, *planned)
     meta = {
-        "size": list(base.output.size),
-        "as_written_size": list(written.output.size),
-        "scaled": _scaled(written, base),
+        **_scaled(written, base),
         "backends": names,
         "frames": sorted(set(frames)),
         "extra_frames": {k: list(v) for k, v in (extra_frames or {}).items()},
@@ -153,12 +151,14 @@ def accuracy(
     return Report(rows, {**meta, "timing": timing})
 
 
-def _scaled(written: Pipeline, base: Pipeline) -> dict[str, list]:
-    """'effect.field' -> [as written, as studied] for each field at_size scaled."""
-    out = {}
+def _scaled(written: Pipeline, base: Pipeline) -> dict[str, object]:
+    """The study's size, the pipeline's, and 'effect.field' -> [as written, as studied] for
+    each field at_size scaled (the report's meta)."""
+    scaled = {}
     for a, b in zip(written.model_dump()["effects"], base.model_dump()["effects"], strict=True):
-        out.update({f"{a['type']}.{k}": [a[k], b[k]] for k in a if a[k] != b[k]})
-    return out
+        scaled.update({f"{a['type']}.{k}": [a[k], b[k]] for k in a if a[k] != b[k]})
+    sizes = {"size": list(base.output.size), "as_written_size": list(written.output.size)}
+    return {**sizes, "scaled": scaled}
 
 
 def _unique(entries: list[dict]) -> list[dict]:
