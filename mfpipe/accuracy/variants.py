@@ -80,7 +80,7 @@ def options(data: dict, sweep: Sweep, costlier: bool = True) -> tuple:
     ones, such as a larger shadow map, are left to `mfpipe accuracy --full`)."""
     written = _option(data, sweep)
     values = sweep.values(written, _least(data, sweep))
-    if costlier or not sweep.moves_limit or written is None:
+    if costlier or not moves(data, sweep) or written is None:
         return values
     return tuple(o for o in values if o <= written) or (written,)
 
@@ -121,14 +121,20 @@ def variants(
 
 def reference_data(data: dict, costlier: bool = True) -> dict:
     """What every variant of a stack is measured against: the stack with each option that moves
-    the limit (SSAO samples, shadow map size) at its most accurate setting the study renders
+    the limit (see moves: the shadow map size, SSAO samples above intensity 1) at its most
+    accurate setting the study renders
     (see options), so the errors of all sweeps are errors against one image and can be
     compared (the Pareto front, the budget)."""
     stack = data
     for sweep in EFFECT_SWEEPS.values():
-        if sweep.moves_limit and any(_has(e, sweep.name) for e in data["effects"]):
+        if moves(data, sweep):
             data = _swept(data, sweep, max(options(stack, sweep, costlier)))
     return data
+
+
+def moves(data: dict, sweep: Sweep) -> bool:
+    """Whether the sweep's option moves the limit of the stack (on an effect that has it)."""
+    return any(sweep.moves(e) for e in data["effects"] if _has(e, sweep.name))
 
 
 def _option(data: dict, sweep: Sweep) -> object | None:
@@ -144,12 +150,12 @@ def _option(data: dict, sweep: Sweep) -> object | None:
 
 def limit_of(variant: dict, stack: dict) -> dict:
     """What a variant converges to: the stack as written with the variant's options that move
-    the limit (SSAO samples, shadow map size). Rows are measured against their own estimator's
+    the limit (see moves). Rows are measured against their own estimator's
     limit (the `convergence` truth); an `off` variant, which has none of them, against the
     stack's."""
     data = stack
     for sweep in EFFECT_SWEEPS.values():
-        option = _option(variant, sweep) if sweep.moves_limit else None
+        option = _option(variant, sweep) if moves(stack, sweep) else None
         if option is not None and option != _option(stack, sweep):
             data = _swept(data, sweep, option)
     return data
@@ -160,7 +166,7 @@ def most_accurate(stack: dict, sweep: str, costlier: bool = True) -> dict | None
     options), where the option moves the limit (None otherwise): what an option's own limit is
     compared with (its limit gap)."""
     found = EFFECT_SWEEPS.get(sweep)
-    if found is None or not found.moves_limit:
+    if found is None or not moves(stack, found):
         return None
     return _swept(stack, found, max(options(stack, found, costlier)))
 

@@ -13,6 +13,7 @@ names an effect.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any, ClassVar, Literal
 
@@ -94,13 +95,18 @@ class Sweep:
     """The effect's field to set, e.g. ("kernel", "type")."""
     label: str = "{}"
     """How an option is written in the report."""
-    moves_limit: bool = False
-    """True when the option changes what the multi-frame converges to (SSAO samples, shadow
-    map size): the reference is then the most accurate (largest) option, not the stack."""
+    moves_limit: bool | Callable[[dict], bool] = False
+    """True when the option changes what the multi-frame converges to (the shadow map size),
+    or a test of the effect's data that says when it does (SSAO samples): the reference is then
+    the most accurate (largest) option, not the stack."""
     relative: bool = False
     """True when the options are shares of the value as written (a resolution, such as the
     shadow map's, that a study at a reduced size scales with the image): the values swept are
     values(written)."""
+
+    def moves(self, effect: dict) -> bool:
+        """Whether the option moves the limit of this effect (as data)."""
+        return self.moves_limit(effect) if callable(self.moves_limit) else self.moves_limit
 
     def apply(self, effect: dict, option: object) -> dict:
         """The effect (as data) with this option set."""

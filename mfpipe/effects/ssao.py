@@ -49,6 +49,14 @@ def prefix_order(effect: SSAO, n: int) -> np.ndarray:
     return np.random.default_rng((effect.kernel.seed, PREFIX_STREAM)).permutation(n)
 
 
+def clamps(effect: dict) -> bool:
+    """Whether SSAO samples per frame move the limit: a frame's ao is clamp(1 - intensity *
+    blocked / m, 0, 1) (conventions.ssao_reference); at intensity 1 or less it is linear in the
+    directions blocked, so the frames of any m, which together hold the one spiral of m n
+    samples, converge to the same limit; above 1 the clamp at 0 makes their grouping count."""
+    return float(effect["intensity"]) > 1.0
+
+
 class SSAORule(EffectRule):
     schema = SSAO
     inputs = ("ssao",)
@@ -66,7 +74,7 @@ class SSAORule(EffectRule):
     reruns = ("ssao",)
     reference = "raytraced"
     sweeps = (
-        Sweep("ssao_samples", (2, 4, 8, 16), ("samples_per_frame",), "m={}", moves_limit=True),
+        Sweep("ssao_samples", (2, 4, 8, 16), ("samples_per_frame",), "m={}", moves_limit=clamps),
     )
     controls = (Control("radius", "world units", 0.1, 4.0, 0.01, scale="relative"),)
 

@@ -10,6 +10,7 @@ import pytest
 from mfpipe import load, references
 from mfpipe.accuracy import OFF, REFERENCE_FACTOR, accuracy, plan_jobs, stacks
 from mfpipe.accuracy.report import Report
+from mfpipe.scheduler import Renderer
 from mfpipe_schemas import AntiAliasing
 from tests.mfpipe.accuracy.helpers import EFFECTS, pick, pipeline
 
@@ -42,6 +43,30 @@ def test_rows_are_measured_against_their_own_limit_with_16_times_their_n() -> No
     own = {j.frames for j in jobs if j.mode == "own" and j.sweep == "format"}
     assert (8,) in own and (8,) not in {j.frames for j in jobs if j.sweep == "ssao_samples"}
     assert not any(j.best for j in jobs if j.sweep != "ssao_samples" or j.setting == OFF)
+
+
+@pytest.mark.parametrize(("intensity", "same"), [(1.0, True), (1.5, False)])
+def test_ssao_samples_move_the_limit_only_where_ao_clamps(
+    backend: str, intensity: float, same: bool
+) -> None:
+    """m = 2 over 64 frames and m = 8 over 16 hold the same 128 spiral samples, grouped into
+    frames differently: at intensity 1 a frame's ao is linear in its directions and the two
+    images are one (within float rounding), so every m shares the stack's limit; at 1.5 the
+    clamp at 0 makes the grouping count, and m has limits of its own."""
+    images = []
+    for m, frames in ((2, 64), (8, 16)):
+        effect = {**EFFECTS[2], "samples_per_frame": m, "intensity": intensity}
+        with Renderer(pipeline([effect], output=SMALL), backend, frames=frames) as r:
+            r.run()
+            images.append(r.image().astype(np.float64))
+    difference = np.abs(images[0] - images[1]).max()
+    assert difference < 1e-5 if same else difference > 1e-2
+    assert images[0][..., :3].min() < 0.9 * images[0][..., :3].max(), "SSAO darkens something"
+    data = pipeline([{**EFFECTS[2], "intensity": intensity}])
+    jobs = plan_jobs(data, ["b"], (1, 4), ("ssao_samples",), costlier=False)
+    limits = {j.references[0].key for j in jobs}
+    assert (len(limits) == 1) == same
+    assert ("m=16" in {j.setting for j in jobs}) == same, "costlier m: only where it moves it"
 
 
 def test_the_default_study_sweeps_limit_options_up_to_as_written_and_prefixes_the_kernel() -> None:
