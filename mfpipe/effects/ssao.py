@@ -54,7 +54,7 @@ def clamps(effect: dict) -> bool:
     blocked / m, 0, 1) (conventions.ssao_reference); at intensity 1 or less it is linear in the
     directions blocked, so the frames of any m, which together hold the one spiral of m n
     samples, converge to the same limit; above 1 the clamp at 0 makes their grouping count."""
-    return float(effect["intensity"]) > 1.0
+    return float(effect.get("intensity", SSAO.model_fields["intensity"].default)) > 1.0
 
 
 class SSAORule(EffectRule):

@@ -318,8 +318,12 @@ def test_accuracy_sweeps_come_from_the_rules() -> None:
         assert set(got) == own | {"format"}, stack
         assert got["kernel"] == [*KINDS, accuracy.OFF]
     assert accuracy.SWEEPS == ("kernel", "format", "ssao_samples", "shadow_map")
-    ssao = {"effects": [{"type": "ssao", "samples_per_frame": 4}]}
+    ssao = {"effects": [{"type": "ssao", "samples_per_frame": 4, "intensity": 1.5}]}
     assert accuracy.reference_data(ssao)["effects"][0]["samples_per_frame"] == 16
+    linear = {"effects": [{"type": "ssao", "samples_per_frame": 4}]}  # intensity 1: m moves nothing
+    assert accuracy.reference_data(linear)["effects"][0]["samples_per_frame"] == 4
+    shadows = {"effects": [{"type": "soft_shadows", "map_size": 1024}]}
+    assert accuracy.reference_data(shadows)["effects"][0]["map_size"] == 2048
     aa = {"effects": [{"type": "antialiasing"}]}
     assert accuracy.reference_data(aa) is aa
 
