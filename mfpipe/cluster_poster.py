@@ -118,8 +118,7 @@ def render_poster_on_cluster(
 
         ahead = len(strips.strips[grid[0].y]) + sum(client.nthreads().values())
         _collect(submit, grid, strips, ahead, job.backend.name, stop, progress, started, plan)
-    missing = [t.index + 1 for t in grid if t.index + 1 not in strips.done]
-    return Poster(strips.done, missing, time.perf_counter() - started)
+    return Poster(strips.done, strips.missing(), time.perf_counter() - started)
 
 
 def _collect(

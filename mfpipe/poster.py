@@ -147,6 +147,12 @@ class Strips:
         while self.waiting and self.filled[self.waiting[0]] == len(self.strips[self.waiting[0]]):
             self._write(self.waiting.pop(0))
 
+    def missing(self) -> list[int]:
+        """The tiles (numbered from 1) not added, in file order."""
+        added = set(self.done)
+        tiles_in_order = (t for row in self.strips.values() for t in row)
+        return [t.index + 1 for t in tiles_in_order if t.index + 1 not in added]
+
     def finish(self) -> None:
         """Write the strips not written yet (a run stopped early: tiles missing)."""
         while self.waiting:
@@ -221,8 +227,7 @@ def render_poster(
             _tiles(backend, plan, grid, output.suffix.lower(), stop, strips, progress, started)
     finally:
         backend.close()
-    missing = [t.index + 1 for t in grid if t.index + 1 not in strips.done]
-    return Poster(strips.done, missing, time.perf_counter() - started)
+    return Poster(strips.done, strips.missing(), time.perf_counter() - started)
 
 
 def _tiles(

@@ -83,8 +83,8 @@ the format sweep of the first stack (the first effect alone) goes on to n = 512,
 and 16-bit formats stop resolving frames (on every stack its 16 x 512-frame references would
 cost more than the rest of the study); options that move the limit (shadow maps, SSAO samples
 above intensity 1) up to the pipeline's own (a costlier one's references would cost more than
-its rows); stopping early
-(`prefix`) on the kernel sweep, whose kernels are what a prefix is read from."""
+its rows); stopping early (`prefix`) on the kernel sweep, whose kernels are what a prefix is
+read from."""
 FULL = Size((320, 180), (1, 2, 4, 8, 16, 32, 64, 128, 256), None, True, {"format": (1024,)})
 """`mfpipe accuracy --full`: frame counts up to 256 (1024 for the format sweep), on every
 backend, every option of every sweep, stopping early on every sweep."""

@@ -9,15 +9,14 @@ backend's open), renders WARM frames, then times PAIRS blocks of frames (steady-
 a plan of n = 1, such as `off`, is timed by restarting its one frame, the restarts not
 counted). A fixed calibration configuration (the pipeline without effects) stays open for the
 whole phase and a block of it is timed before and after every block of the configuration
-(C, A, C, A, ..., C): the fastest of the configuration's blocks over the fastest of the
-calibration blocks around them: each block over the geometric mean of the two calibration
-blocks on either side (all within a fraction of a second) cancels the machine's drift and
-most of other processes' load, and the median of these ratios over every pair of every
-repeat is the configuration's `frame_relative` (medians of ratios paired in time, which
-reproduced best between runs of the study among the estimators tried: fastest block over
-fastest calibration block, pooled minima, absolute times). A run of n frames
-is modelled as setup + n * frame, which a few full runs check (`model_check`). The load average
-before and after is recorded, and a run whose load exceeded the cores is marked `loaded`.
+(C, A, C, A, ..., C): each block over the geometric mean of the two calibration blocks on
+either side (all within a fraction of a second) cancels the machine's drift and most of other
+processes' load, and the median of these ratios over every pair of every repeat is the
+configuration's `frame_relative` (ratios paired in time reproduced best between runs of the
+study among the estimators tried: fastest block over fastest calibration block, pooled minima,
+absolute times). A run of n frames is modelled as setup + n * frame, which a few full runs
+check (`model_check`). The load average before and after is recorded, and a run whose load
+exceeded the cores is marked `loaded`.
 """
 
 from __future__ import annotations

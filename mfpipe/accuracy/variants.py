@@ -122,9 +122,8 @@ def variants(
 def reference_data(data: dict, costlier: bool = True) -> dict:
     """What every variant of a stack is measured against: the stack with each option that moves
     the limit (see moves: the shadow map size, SSAO samples above intensity 1) at its most
-    accurate setting the study renders
-    (see options), so the errors of all sweeps are errors against one image and can be
-    compared (the Pareto front, the budget)."""
+    accurate setting the study renders (see options), so the errors of all sweeps are errors
+    against one image and can be compared (the Pareto front, the budget)."""
     stack = data
     for sweep in EFFECT_SWEEPS.values():
         if moves(data, sweep):

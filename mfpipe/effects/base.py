@@ -117,8 +117,7 @@ class Sweep:
         relative; relative ones rounded up, as image_scaled rounds, and at least `least`)."""
         if not self.relative or not isinstance(written, int | float):
             return self.options
-        shares = self.options
-        return tuple(dict.fromkeys(max(least, math.ceil(written * s)) for s in shares))
+        return tuple(dict.fromkeys(max(least, math.ceil(written * s)) for s in self.options))
 
 
 def _set(data: dict, path: tuple[str, ...], value: object) -> dict:
